@@ -1,0 +1,13 @@
+"""noisecontact: noise-activated rupture of soft adhesive contacts (Chaudhury & Goohpattader).
+
+Public API (re-exported explicitly; everything else is internal):
+"""
+__version__ = "0.1.0"
+
+from .config import Config, load_config, parse_config  # noqa: E402
+from .contact import Cone, FlatPunch, Landscape, Sphere  # noqa: E402
+from .errors import ConfigError, InputError  # noqa: E402
+from .store import read_results  # noqa: E402
+
+__all__ = ["__version__", "Config", "load_config", "parse_config", "Landscape", "Sphere",
+           "FlatPunch", "Cone", "ConfigError", "InputError", "read_results"]

@@ -1,0 +1,169 @@
+"""Command line: thin wrappers that parse, call the library and report.
+
+Exit codes: 0 success, 1 runtime failure, 2 bad input (one line on stderr, no traceback,
+no result file created or touched).  Set NOISECONTACT_DEBUG=1 for tracebacks.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+
+import click
+import numpy as np
+
+from . import __version__
+from .errors import InputError, Interrupted
+
+EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
+#: exit code of a sweep stopped by SIGTERM/SIGINT after committing its finished rows
+EXIT_INTERRUPTED = 75
+
+
+def _fail_input(message: str):
+    raise InputError(message)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="noisecontact")
+def cli():
+    """Noise-activated rupture of soft adhesive contacts: batch sweeps of escape rates."""
+
+
+# ----------------------------------------------------------------------------------
+@cli.command()
+@click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
+              help="Results file (HDF5). Default: <config name>.h5 in the current folder.")
+@click.option("--overwrite", is_flag=True, help="Replace an existing results file.")
+@click.option("--dry-run", is_flag=True, help="Print the grid, methods and cost estimate; write nothing.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Worker processes (default: all cores).")
+@click.option("--quiet", is_flag=True, help="No progress output.")
+def sweep(config_path, output, overwrite, dry_run, workers, quiet):
+    """Run the sweep described by CONFIG (YAML) and write rates to an HDF5 file."""
+    from .config import load_config
+    from .sweep.run import plan, run_sweep
+    from .sweep.executors import default_workers
+
+    config = load_config(config_path)
+    out = Path(output) if output else Path(Path(config_path).stem + ".h5")
+    if dry_run:
+        grid = config.grid()
+        setup = config.setup
+        click.echo(f"config   {config_path}  (name: {config.name or '-'}, system: {config.system}, seed: {config.seed})")
+        n_load = len(set(np.round(grid.reduced_load, 15)))
+        click.echo(f"grid     {len(grid)} rows = {n_load} loads x {len(grid) // max(n_load, 1)} noise values")
+        click.echo(f"         P/Pc in [{grid.reduced_load.min():.6g}, {grid.reduced_load.max():.6g}], "
+                   f"K in [{grid.K.min():.6g}, {grid.K.max():.6g}] m^2/s^3")
+        if hasattr(setup, "landscape"):
+            ls = setup.landscape
+            click.echo(f"geometry {ls.geometry}: Pc = {ls.critical_load:.6g} N, U_b = {ls.energy_scale:.6g} J, "
+                       f"a2(0) = {ls.length_scale:.6g} m")
+        w = workers or default_workers()
+        total = 0.0
+        for method, rows, cost in plan(config):
+            total += float(np.sum(cost))
+            click.echo(f"method   {method.name:<18} {len(rows)} rows, est. {np.sum(cost):.3g} CPU-s"
+                       f"  ({method.description})")
+        click.echo(f"estimate {total:.3g} CPU-s, ~{total / w:.3g} s wall on {w} worker(s)")
+        click.echo(f"output   {out} (not written: dry run)")
+        return
+    if out.exists() and not overwrite:
+        _fail_input(f"{out} exists; pass --overwrite to replace it (existing results are never overwritten silently)")
+    from .store import partial_path
+
+    if partial_path(out).exists() and not overwrite:
+        _fail_input(f"{partial_path(out)} holds an interrupted run; pass --overwrite to discard it")
+    path = run_sweep(config, out, workers=workers, overwrite=overwrite, quiet=quiet)
+    if not quiet:
+        click.echo(f"wrote {path}", err=True)
+
+
+# ----------------------------------------------------------------------------------
+@cli.command()
+@click.argument("path", metavar="FILE", type=click.Path(dir_okay=False))
+def info(path):
+    """Print a readable summary of a results file."""
+    from .store import read_results
+
+    res = read_results(path, allow_incomplete=True)
+    a = res.attrs
+    click.echo(f"file      {path}")
+    click.echo(f"format    {a.get('format')} v{a.get('format_version')} (noisecontact {a.get('noisecontact_version')}), "
+               f"created {a.get('created')}, {'complete' if a.get('complete') else 'INCOMPLETE'}")
+    click.echo(f"config    name: {a.get('name') or '-'}, system: {a.get('system')}, seed: {a.get('seed')}, "
+               f"sha256 {str(a.get('config_sha256'))[:12]}")
+    consts = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in res.constants.items())
+    click.echo(f"constants {consts}")
+    g = res.grid
+    click.echo(f"grid      {len(g['K'])} rows; reduced load in [{g['reduced_load'].min():.6g}, "
+               f"{g['reduced_load'].max():.6g}], K in [{g['K'].min():.6g}, {g['K'].max():.6g}] m^2/s^3")
+    for m in res.methods:
+        t = res.tables[m]
+        done = t["done"].astype(bool)
+        line = f"method    {m:<18} {int(done.sum())}/{done.size} rows done"
+        if "log_rate" in t and done.any():
+            lr = t["log_rate"][done]
+            line += f"; ln(rate/s^-1) in [{lr.min():.4g}, {lr.max():.4g}]"
+        if "damping_ratio" in t and done.any():
+            line += f"; omega_b*tau_L in [{t['damping_ratio'][done].min():.3g}, {t['damping_ratio'][done].max():.3g}]"
+        click.echo(line)
+    for w in res.warnings:
+        click.echo(f"warning   {w}")
+
+
+# Commands of later features register here (one line each).
+def _register_optional_commands():
+    import importlib
+
+    for module, name in (("noisecontact.cli_collapse", "collapse"), ("noisecontact.cli_collapse", "plot"),
+                         ("noisecontact.cli_collapse", "landscape"), ("noisecontact.cli_merge", "merge")):
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
+            continue
+        cli.add_command(getattr(mod, name))
+
+
+_register_optional_commands()
+
+
+def main(argv=None) -> int:
+    """Entry point: maps exceptions to exit codes and one-line messages."""
+    try:
+        cli.main(args=argv, prog_name="noisecontact", standalone_mode=False)
+        return EXIT_OK
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except click.ClickException as exc:
+        exc.show()
+        return EXIT_INPUT
+    except click.exceptions.Abort:
+        click.echo("aborted", err=True)
+        return EXIT_FAILURE
+    except InputError as exc:
+        click.echo(f"error: {exc}", err=True)
+        return EXIT_INPUT
+    except Interrupted as exc:
+        click.echo(f"interrupted: {exc}", err=True)
+        return EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        click.echo("interrupted", err=True)
+        return 130
+    except Exception as exc:  # runtime failure: one line unless debugging
+        if os.environ.get("NOISECONTACT_DEBUG"):
+            raise
+        click.echo(f"error: {type(exc).__name__}: {exc} (set NOISECONTACT_DEBUG=1 for a traceback)", err=True)
+        return EXIT_FAILURE
+
+
+def entry() -> None:  # console script
+    sys.exit(main())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    entry()

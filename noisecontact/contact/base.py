@@ -1,0 +1,236 @@
+"""The Landscape interface shared by every contact geometry.
+
+Every geometry of the paper (sphere eq. 1, flat punch eq. 9, cone eq. 11) has an energy
+that is a sum of powers of the contact radius a.  In dimensionless units
+
+    x = a / a2(0)          (the stable contact radius at zero load; a_p for the punch)
+    u = U / U_b            (U_b = well depth at zero load)
+    s = P / Pc in [0, 1)   (reduced load; P and Pc are both negative, tensile)
+
+each energy is universal in (x, s):
+
+    u(x; s) = sum_k c_k(s) x**POWERS[k],     POWERS = (5, 3, 2, 1, -1)
+
+so one numba kernel serves every geometry given the 5 coefficients, and the analytic
+work (roots, barrier, curvatures) is done once per geometry, cancellation-free.
+
+A geometry may have a reflecting wall at x = x_wall (the flat punch: the crack front
+cannot pass the punch edge, NOTES.md); for the others x_wall = inf.
+
+Time unit: tau0 = gamma a2(0)^2 / U_b with gamma = m / tau_L, the overdamped relaxation
+time of the well; diffusion in x is then 1 / beta with beta = U_b / kT_eff.
+"""
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+POWERS = np.array([5.0, 3.0, 2.0, 1.0, -1.0])
+
+# 32-point Gauss-Legendre rule on [0, 1] for barrier integrals near Pc.
+_GL_T, _GL_W = np.polynomial.legendre.leggauss(32)
+_GL_T = 0.5 * (_GL_T + 1.0)
+_GL_W = 0.5 * _GL_W
+
+
+def reduced_energy(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """u(x) = sum_k c_k x^p_k; coeffs has shape (..., 5) broadcasting against x[..., None]."""
+    x = np.asarray(x, dtype=float)
+    c = np.asarray(coeffs, dtype=float)
+    return (c[..., 0] * x**5 + c[..., 1] * x**3 + c[..., 2] * x**2 + c[..., 3] * x
+            + c[..., 4] / x)
+
+
+def reduced_force(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """du/dx."""
+    x = np.asarray(x, dtype=float)
+    c = np.asarray(coeffs, dtype=float)
+    return (5 * c[..., 0] * x**4 + 3 * c[..., 1] * x**2 + 2 * c[..., 2] * x + c[..., 3]
+            - c[..., 4] / x**2)
+
+
+def reduced_curvature(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """d2u/dx2."""
+    x = np.asarray(x, dtype=float)
+    c = np.asarray(coeffs, dtype=float)
+    return (20 * c[..., 0] * x**3 + 6 * c[..., 1] * x + 2 * c[..., 2]
+            + 2 * c[..., 4] / x**3)
+
+
+def _quotient_poly(c: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """Coefficients (highest first, degree 4) of Q with x^2 u'(x) = (x-x1)(x-x2) Q(x).
+
+    x^2 u' = 5c5 x^6 + 3c3 x^4 + 2c2 x^3 + c1 x^2 - c_{-1}; synthetic division by the
+    two known roots (the remainder, zero up to rounding, is dropped).
+    """
+    p = np.stack([5 * c[..., 0], np.zeros_like(c[..., 0]), 3 * c[..., 1], 2 * c[..., 2],
+                  c[..., 3], np.zeros_like(c[..., 0]), -c[..., 4]], axis=-1)
+    out = p
+    for r in (x1, x2):
+        r = np.asarray(r)[..., None]
+        q = np.empty_like(out[..., :-1])
+        acc = np.zeros_like(out[..., 0])
+        for k in range(out.shape[-1] - 1):
+            acc = acc * r[..., 0] + out[..., k]
+            q[..., k] = acc
+        out = q
+    return out
+
+
+def _polyval(q: np.ndarray, x: np.ndarray) -> np.ndarray:
+    acc = np.zeros(np.broadcast_shapes(q.shape[:-1], np.shape(x)))
+    for k in range(q.shape[-1]):
+        acc = acc * x + q[..., k]
+    return acc
+
+
+@dataclass(frozen=True)
+class Equilibria:
+    """Critical points at reduced load s (all dimensionless, arrays).
+
+    x1: barrier top (unstable), x2: stable state (the wall x_wall for the punch),
+    gap: x2 - x1 computed without cancellation.
+    """
+
+    x1: np.ndarray
+    x2: np.ndarray
+    gap: np.ndarray
+
+
+class Landscape(ABC):
+    """A contact geometry: SI scales plus a universal dimensionless energy u(x; s).
+
+    Subclasses are frozen dataclasses holding SI parameters; they implement
+    `coefficients`, `equilibria` and the three scales.  Everything else is generic.
+    """
+
+    geometry: str = ""
+    #: reflecting wall in x (inf where the energy itself confines the well)
+    x_wall: float = math.inf
+
+    # ---- SI scales -------------------------------------------------------------
+    @property
+    @abstractmethod
+    def critical_load(self) -> float:
+        """Pc in N (negative: tensile)."""
+
+    @property
+    @abstractmethod
+    def length_scale(self) -> float:
+        """a2(0) in m: the stable contact radius at zero load (a0; a_p for the punch)."""
+
+    @property
+    @abstractmethod
+    def energy_scale(self) -> float:
+        """U_b in J: the well depth at zero load."""
+
+    # ---- dimensionless core ----------------------------------------------------
+    @abstractmethod
+    def coefficients(self, s: np.ndarray) -> np.ndarray:
+        """c_k(s), shape s.shape + (5,), for powers (5, 3, 2, 1, -1)."""
+
+    @abstractmethod
+    def equilibria(self, s: np.ndarray) -> Equilibria:
+        """Barrier top x1 and stable state x2 for 0 < s < 1 (cancellation-free)."""
+
+    def reduced_barrier(self, s: np.ndarray) -> np.ndarray:
+        """Delta u(s) = u(x1) - u(x2) >= 0, accurate to rounding also near Pc.
+
+        Away from Pc the direct difference is exact enough; where it is small (< 0.25)
+        it is integrated as int_{x1}^{x2} -u'(x) dx with -u' in the factored form
+        (x - x1)(x2 - x) Q(x) / x^2, whose factors carry no cancellation.
+        """
+        shape = np.shape(s)
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        c = self.coefficients(s)
+        eq = self.equilibria(s)
+        direct = reduced_energy(c, eq.x1) - reduced_energy(c, eq.x2)
+        small = direct < 0.25
+        if not np.any(small):
+            return np.maximum(direct, 0.0).reshape(shape)
+        cs, x1, x2, d = c[small], eq.x1[small], eq.x2[small], eq.gap[small]
+        q = _quotient_poly(cs, x1, x2)
+        t = _GL_T
+        x = x1[:, None] + d[:, None] * t
+        integrand = -(d[:, None] * t) * (d[:, None] * (1.0 - t)) * _polyval(q[:, None, :], x) / x**2
+        out = direct.copy()
+        out[small] = np.abs(d * np.sum(integrand * _GL_W, axis=-1))
+        return np.maximum(out, 0.0).reshape(shape)
+
+    def reduced_curvatures(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(k1, k2) = (|u''(x1)|, u''(x2)), cancellation-free via the factored u'.
+
+        For a well at a wall (punch) k2 is the curvature there, which does not set the
+        escape rate; use `wall_force` instead.
+        """
+        shape = np.shape(s)
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        c = self.coefficients(s)
+        eq = self.equilibria(s)
+        k1 = np.abs(reduced_curvature(c, eq.x1))
+        k2 = reduced_curvature(c, eq.x2)
+        if math.isfinite(self.x_wall):
+            return k1.reshape(shape), k2.reshape(shape)
+        # the direct sum cancels only near Pc (where the barrier is small); there use
+        # u''(x_i) = +-(x2 - x1) Q(x_i) / x_i^2 from the factored derivative.
+        near = (reduced_energy(c, eq.x1) - reduced_energy(c, eq.x2)) < 0.25
+        if np.any(near):
+            q = _quotient_poly(c[near], eq.x1[near], eq.x2[near])
+            k1[near] = np.abs(eq.gap[near] * _polyval(q, eq.x1[near]) / eq.x1[near] ** 2)
+            k2[near] = np.abs(eq.gap[near] * _polyval(q, eq.x2[near]) / eq.x2[near] ** 2)
+        return k1.reshape(shape), k2.reshape(shape)
+
+    def wall_force(self, s: np.ndarray) -> np.ndarray:
+        """|du/dx| at the wall (a well bounded by a wall, not by curvature)."""
+        c = self.coefficients(np.asarray(s, dtype=float))
+        return np.abs(reduced_force(c, np.full(np.shape(s), self.x_wall)))
+
+    # ---- SI conveniences (vectorised) -------------------------------------------
+    def reduced_load(self, P: np.ndarray) -> np.ndarray:
+        return np.asarray(P, dtype=float) / self.critical_load
+
+    def energy(self, a: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """U(a, P) in J."""
+        s = self.reduced_load(P)
+        return self.energy_scale * reduced_energy(self.coefficients(s), np.asarray(a) / self.length_scale)
+
+    def energy_gradient(self, a: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """dU/da in N."""
+        s = self.reduced_load(P)
+        return (self.energy_scale / self.length_scale) * reduced_force(
+            self.coefficients(s), np.asarray(a) / self.length_scale)
+
+    def energy_curvature(self, a: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """d2U/da2 in N/m."""
+        s = self.reduced_load(P)
+        return (self.energy_scale / self.length_scale**2) * reduced_curvature(
+            self.coefficients(s), np.asarray(a) / self.length_scale)
+
+    def contact_radii(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(a1, a2) in m: barrier top and stable contact radius (eq. 4 for the sphere)."""
+        eq = self.equilibria(self.reduced_load(P))
+        return eq.x1 * self.length_scale, eq.x2 * self.length_scale
+
+    def barrier_height(self, P: np.ndarray) -> np.ndarray:
+        """Delta U(P) in J."""
+        return self.energy_scale * self.reduced_barrier(self.reduced_load(P))
+
+    def spring_constants(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(|U''(a1)|, U''(a2)) in N/m (eq. 5: m omega_i^2)."""
+        k1, k2 = self.reduced_curvatures(self.reduced_load(P))
+        f = self.energy_scale / self.length_scale**2
+        return k1 * f, k2 * f
+
+    def describe(self) -> dict[str, float]:
+        """Geometry constants stored as attributes of /results."""
+        return {"Pc": self.critical_load, "U_b": self.energy_scale, "a0": self.length_scale}
+
+
+def check_reduced_load(s: np.ndarray) -> np.ndarray:
+    s = np.asarray(s, dtype=float)
+    if np.any(~((s > 0) & (s < 1))):
+        raise ValueError("reduced load P/Pc must lie in (0, 1)")
+    return s

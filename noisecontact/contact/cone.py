@@ -1,0 +1,125 @@
+"""Cone, eq. (11), semi-angle pi/2 - beta:
+
+    U = pi^2 sec(b) tan^2(b) E* a^3/48 - P^2 sec(b)/(4 E* a) - pi sec(b) tan(b) P a/4
+        - pi W a^2 sec(b).
+
+With L = c4/c1 = 48 W / (pi tan^2(b) E*) and E0 = pi W sec(b) L^2 the energy is universal,
+u' = x'^3 - x'^2 - p x' - p^2/(12 x') with p = P / (4 W L / tan b).  Its critical points
+satisfy p = 6 z^4 - 2 sqrt(6) z^3 (z = sqrt(x')), whose minimum pc = -9/32 sits at
+z* = sqrt(6)/4.  Hence
+
+    Pc  = -54 W^2 / (pi E* tan^3 b),
+    a2(0) = (2/3) L,   U_b = (4/27) E0 = 2304 W^3 sec(b) / (27 pi E*^2 tan^4 b)  (~ W^3/E*^2).
+
+In x = a/a2(0), u = U/U_b:  u = 2 x^3 - 3 x^2 + (81 s/64) x - (2187 s^2/32768)/x.
+
+The roots come from z = z* + w with 4.5 w^2 + 4 sqrt(6) w^3 + 6 w^4 = (9/32)(1 - s), an
+exact rewriting whose roots are well conditioned even as s -> 1 (no double root in w
+after dividing out the scale), solved by safeguarded Newton in numba.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from .base import Equilibria, Landscape
+
+_Z_STAR = math.sqrt(6.0) / 4.0
+_R6 = math.sqrt(6.0)
+
+
+@numba.njit(cache=True)
+def _g(w):
+    return w * w * (4.5 + w * (4.0 * _R6 + 6.0 * w))
+
+
+@numba.njit(cache=True)
+def _dg(w):
+    return w * (9.0 + w * (12.0 * _R6 + 24.0 * w))
+
+
+@numba.njit(cache=True)
+def _solve(delta, lo, hi, w):
+    # safeguarded Newton on the monotone g(w) = delta over the bracket [lo, hi]
+    increasing = hi > 0.0
+    for _ in range(200):
+        f = _g(w) - delta
+        if f == 0.0:
+            return w
+        if (f > 0.0) == increasing:
+            hi_new, lo_new = w, lo
+        else:
+            hi_new, lo_new = hi, w
+        if increasing:
+            lo, hi = lo_new, hi_new
+        else:
+            # for the decreasing branch the bracket is [lo, hi] with g(lo) > delta
+            if f > 0.0:
+                lo, hi = w, hi
+            else:
+                lo, hi = lo, w
+        d = _dg(w)
+        step = f / d if d != 0.0 else 0.0
+        w_new = w - step
+        if not (lo < w_new < hi) or d == 0.0:
+            w_new = 0.5 * (lo + hi)
+        if abs(w_new - w) <= 1e-17 + 2e-16 * abs(w):
+            return w_new
+        w = w_new
+    return w
+
+
+@numba.njit(cache=True)
+def _cone_roots(s, w1, w2):
+    for i in range(s.size):
+        delta = (9.0 / 32.0) * (1.0 - s[i])
+        w_pos = min(math.sqrt(delta / 4.5), _R6 / 12.0)
+        w2[i] = _solve(delta, 0.0, _R6 / 12.0 + 1e-15, w_pos)
+        w1[i] = _solve(delta, -_Z_STAR, 0.0, -min(math.sqrt(delta / 4.5), 0.9 * _Z_STAR))
+
+
+@dataclass(frozen=True)
+class Cone(Landscape):
+    """Cone of angle beta_deg (eq. 11; semi-angle 90 - beta), modulus E_star, adhesion W."""
+
+    beta_deg: float
+    E_star: float
+    W: float
+    geometry = "cone"
+
+    @property
+    def _beta(self) -> float:
+        return math.radians(self.beta_deg)
+
+    @property
+    def critical_load(self) -> float:
+        return -54.0 * self.W**2 / (math.pi * self.E_star * math.tan(self._beta) ** 3)
+
+    @property
+    def length_scale(self) -> float:
+        return (2.0 / 3.0) * 48.0 * self.W / (math.pi * math.tan(self._beta) ** 2 * self.E_star)
+
+    @property
+    def energy_scale(self) -> float:
+        b = self._beta
+        return 2304.0 * self.W**3 / (27.0 * math.pi * self.E_star**2 * math.tan(b) ** 4 * math.cos(b))
+
+    def coefficients(self, s):
+        s = np.asarray(s, dtype=float)
+        z = np.zeros_like(s)
+        return np.stack([z, np.full_like(s, 2.0), np.full_like(s, -3.0), 81.0 * s / 64.0,
+                         -2187.0 * s**2 / 32768.0], axis=-1)
+
+    def equilibria(self, s):
+        s = np.asarray(s, dtype=float)
+        flat = np.ascontiguousarray(s.ravel())
+        w1, w2 = np.empty_like(flat), np.empty_like(flat)
+        _cone_roots(flat, w1, w2)
+        w1, w2 = w1.reshape(s.shape), w2.reshape(s.shape)
+        z1, z2 = _Z_STAR + w1, _Z_STAR + w2
+        x1, x2 = 1.5 * z1 * z1, 1.5 * z2 * z2
+        gap = 1.5 * (w2 - w1) * (z1 + z2)
+        return Equilibria(x1, x2, gap)

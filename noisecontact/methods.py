@@ -1,0 +1,116 @@
+"""Registry of methods: name -> how to compute rows of results.
+
+A method takes the validated `Config` and a `TaskRows` (a block of grid rows, arrays
+aligned by row) and returns a `MethodResult` with one value per row for each column.
+The sweep runner splits the grid into work units of `batch_size` rows, maps them over
+the injected pool, and only the parent writes HDF5.  Methods must be pure functions
+of (config, rows): the same rows give bit-identical columns in any process, in any
+order, so sharding and worker counts never change a number.
+
+To add a method: write a module with a `run(config, rows) -> MethodResult`, and call
+`register(Method(...))` at import time from that module; list the module in
+`_METHOD_MODULES` below so it is imported lazily (only when a sweep names it).
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Callable
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .config import Config
+
+#: columns every contact-system method writes, with their units (HDF5 `units` attribute)
+COMMON_COLUMNS: dict[str, str] = {
+    "P": "N",
+    "K": "m^2/s^3",
+    "reduced_load": "1",
+    "barrier": "J",
+    "kT_eff": "J",
+    "rate": "1/s",
+    "log_rate": "ln(1/s)",
+    "rate_stderr": "1/s",
+    "damping_ratio": "1",
+}
+
+
+@dataclass(frozen=True)
+class TaskRows:
+    """A block of grid rows.  `index` are row numbers into the full grid (fixed order:
+    load-major, noise-minor).  `load` is the SI load of the system (P in N for contacts,
+    the bias F in N for rolling), `reduced_load` the load over its critical value, `K` the
+    noise strength in m^2/s^3."""
+
+    index: np.ndarray
+    load: np.ndarray
+    reduced_load: np.ndarray
+    K: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.index.size)
+
+    def take(self, sel) -> "TaskRows":
+        return TaskRows(self.index[sel], self.load[sel], self.reduced_load[sel], self.K[sel])
+
+
+@dataclass
+class MethodResult:
+    """Output of a method for a block of rows.
+
+    columns: name -> 1-D array aligned with the rows (float, int or bytes for strings).
+    ragged:  name -> list (one entry per row, or None) of numpy structured arrays, stored
+             as /<name>/<method>/<row index> (e.g. name "waiting_times").
+    warnings: human-readable strings, deduplicated by the runner and stored in the file.
+    """
+
+    columns: dict[str, np.ndarray]
+    ragged: dict[str, list] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Method:
+    name: str
+    run: Callable[["Config", TaskRows], MethodResult]
+    #: all column names it writes -> units (include COMMON_COLUMNS where they apply)
+    columns: dict[str, str]
+    systems: tuple[str, ...] = ("contact",)
+    stochastic: bool = False
+    #: rows per work unit (large for vectorised deterministic methods, 1 for ensembles)
+    batch_size: int = 4096
+    #: estimated cost in CPU-seconds per row, for --dry-run and shard balancing
+    cost: Callable[["Config", TaskRows], np.ndarray] | None = None
+    description: str = ""
+    #: config sections this method reads (for validation: e.g. ("langevin",))
+    sections: tuple[str, ...] = ()
+
+
+_REGISTRY: dict[str, Method] = {}
+
+# method name -> module that registers it (imported on first use, so a sweep compiles
+# and imports only what it names)
+_METHOD_MODULES: dict[str, str] = {
+    "kramers": "noisecontact.rates.kramers",
+    "kramers_moderate": "noisecontact.rates.kramers",
+    "mfpt": "noisecontact.rates.mfpt",
+}
+
+
+def register(method: Method) -> Method:
+    _REGISTRY[method.name] = method
+    return method
+
+
+def known_methods() -> list[str]:
+    return sorted(set(_METHOD_MODULES) | set(_REGISTRY))
+
+
+def get_method(name: str) -> Method:
+    if name not in _REGISTRY and name in _METHOD_MODULES:
+        importlib.import_module(_METHOD_MODULES[name])
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(name) from None

@@ -1,0 +1,1 @@
+"""Deterministic rate methods: Kramers' formulas and the exact first-passage quadrature."""

@@ -1,0 +1,241 @@
+"""Exact mean first-passage time of a 1-D diffusion, by quadrature (the ground truth).
+
+For dX = A(X) dt + sqrt(2 D(X)) dW with zero-flux stationary density p_s(x), started at
+x0, absorbed at b < x0 and reflected at R > x0, the mean first-passage time is
+
+    T(x0) = int_b^x0 dy  1 / (D(y) p_s(y))  int_y^R p_s(z) dz.
+
+`log_mfpt` evaluates this for a batch of problems at once, entirely in log space
+(barriers of hundreds of kT neither overflow nor underflow), on panels graded toward the
+barrier top and the well: per panel 16 Chebyshev-Lobatto nodes with a spectral
+indefinite-integral matrix for the inner integral and Clenshaw-Curtis weights for the
+outer one.  Relative accuracy is ~1e-10 (tests compare with scipy's adaptive quad).
+
+Past the barrier (b < y < a1) the outer integrand is I(y)/p_s(y), a ratio whose
+denominator falls by e^{-G} over the segment; panel breakpoints there are placed at
+equal steps of G = beta (u1 - u(y)) so that no panel spans more than a factor e^2.5,
+and where G > 65 the walker only slides downhill: there the integrand is the Laplace
+endpoint series 1/u1 - u2/(beta u1^3) + (3 u2^2 - u1 u3)/(beta^2 u1^5) (u_k the k-th
+derivative of u), exact to terms of relative size (u2/(beta u1^2))^3 and e^{-65}.
+
+The `mfpt` method applies it to the overdamped a-coordinate dynamics that Kramers'
+formula assumes (mass m, friction m / tau_L, kT_eff = m K tau_L / 2): p_s = e^{-U/kT},
+D = kT tau_L / m, start at a2 (a_p for the punch), absorbing at absorb_at * a1.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.polynomial import chebyshev as C
+
+from ..contact.base import reduced_curvature, reduced_energy, reduced_force
+from ..methods import COMMON_COLUMNS, Method, MethodResult, register
+from .common import contact_scales, rate_columns
+
+NODES = 16  # Chebyshev-Lobatto nodes per panel
+PANELS = 16  # panels per graded segment
+
+_T = -np.cos(np.pi * np.arange(NODES) / (NODES - 1))  # ascending on [-1, 1]
+
+
+def _integration_matrix(t: np.ndarray) -> np.ndarray:
+    """S with (S f)_i = int_{t_i}^{1} f, exact for polynomials of degree < len(t)."""
+    n = t.size
+    V = C.chebvander(t, n - 1)
+    Vinv = np.linalg.inv(V)
+    S = np.empty((n, n))
+    for k in range(n):
+        coef = np.zeros(n)
+        coef[k] = 1.0
+        anti = C.chebint(coef)
+        S[:, k] = C.chebval(1.0, anti) - C.chebval(t, anti)
+    return S @ Vinv
+
+
+_S = _integration_matrix(_T)
+_W = _S[0].copy()  # Clenshaw-Curtis weights on [-1, 1]
+with np.errstate(divide="ignore"):
+    _LOG_W = np.log(_W)
+
+
+def graded_breaks(lo, hi, h0, toward_hi: bool, panels: int = PANELS) -> np.ndarray:
+    """Panel breakpoints on [lo, hi] (arrays of shape (n,)), the first panel at the `toward`
+    end of width ~h0, growing smoothly (a sinh map: uniform near the feature, geometric
+    beyond).  Returns shape (n, panels + 1)."""
+    lo, hi, h0 = (np.asarray(v, dtype=float) for v in (lo, hi, h0))
+    L = hi - lo
+    target = np.clip(panels * h0 / np.where(L > 0, L, 1.0), 1e-300, 1.0)
+    # solve alpha / sinh(alpha) = target for alpha >= 0 (bisection on the log scale)
+    a_lo, a_hi = np.zeros_like(target), np.full_like(target, 750.0)
+    for _ in range(60):
+        mid = 0.5 * (a_lo + a_hi)
+        with np.errstate(over="ignore"):
+            val = np.where(mid > 0, mid / np.sinh(np.maximum(mid, 1e-300)), 1.0)
+        big = val > target
+        a_lo = np.where(big, mid, a_lo)
+        a_hi = np.where(big, a_hi, mid)
+    alpha = 0.5 * (a_lo + a_hi)[:, None]
+    u = np.linspace(0.0, 1.0, panels + 1)[None, :]
+    with np.errstate(over="ignore", invalid="ignore"):
+        phi = np.where(alpha > 1e-8, np.sinh(alpha * u) / np.sinh(np.maximum(alpha, 1e-300)), u)
+    phi[:, -1] = 1.0
+    if toward_hi:
+        return hi[:, None] - L[:, None] * phi[:, ::-1]
+    return lo[:, None] + L[:, None] * phi
+
+
+def log_mfpt(log_ps, log_D, segments, n_outer_segments: int) -> np.ndarray:
+    """log T for a batch of problems.
+
+    log_ps, log_D: callables x (n, M) -> (n, M), vectorised over the batch.
+    segments: list of breakpoint arrays (n, k+1) from `graded_breaks`, ascending and
+    contiguous from b to R; the first `n_outer_segments` of them cover [b, x0].
+    """
+    breaks = np.concatenate([segments[0]] + [s[:, 1:] for s in segments[1:]], axis=1)
+    counts = [s.shape[1] - 1 for s in segments]
+    n_outer_panels = sum(counts[:n_outer_segments])
+    left, right = breaks[:, :-1], breaks[:, 1:]
+    half = 0.5 * (right - left)  # (n, P)
+    x = (0.5 * (left + right))[:, :, None] + half[:, :, None] * _T  # (n, P, m)
+    n, P, m = x.shape
+    g = log_ps(x.reshape(n, -1)).reshape(n, P, m)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        c = np.max(g, axis=2, keepdims=True)
+        e = np.exp(g - c)
+        J = half[:, :, None] * np.einsum("npj,ij->npi", e, _S)  # int from node to panel end
+        J = np.maximum(J, 0.0)
+        logJ = np.log(J) + c  # (n, P, m)
+        tot = logJ[:, :, 0]  # log of each panel's integral
+        suffix = np.logaddexp.accumulate(tot[:, ::-1], axis=1)[:, ::-1]  # log sum_{k>=j}
+        after = np.concatenate([suffix[:, 1:], np.full((n, 1), -np.inf)], axis=1)
+        logI = np.logaddexp(logJ, after[:, :, None])  # log int_x^R p_s
+        xo = x[:, :n_outer_panels]
+        outer = (logI[:, :n_outer_panels] - g[:, :n_outer_panels]
+                 - log_D(xo.reshape(n, -1)).reshape(xo.shape)
+                 + _LOG_W + np.log(half[:, :n_outer_panels])[:, :, None])
+        mx = np.max(outer, axis=(1, 2))
+        return mx + np.log(np.sum(np.exp(outer - mx[:, None, None]), axis=(1, 2)))
+
+
+def _reflect_point(coeffs, x2, u2, beta, width, x_wall: float) -> np.ndarray:
+    """R beyond the well where beta (u(R) - u2) >= 60: the reflecting wall at infinity
+    truncated where the density is below e^-60 of its peak."""
+    if math.isfinite(x_wall):
+        return np.full_like(x2, x_wall)
+    step = np.maximum(8.0 * width, 0.05)
+    R = x2 + step
+    for _ in range(200):
+        short = beta * (reduced_energy(coeffs, R) - u2) < 60.0
+        if not np.any(short):
+            break
+        R = np.where(short, x2 + 1.6 * (R - x2), R)
+    return R
+
+
+#: G = beta (u1 - u) levels of the panel breakpoints past the barrier top
+_LEVELS = np.concatenate([0.5 * np.linspace(0.0, 3.2, 11) ** 2, np.arange(7.5, 65.1, 2.5)])
+_DEEP = _LEVELS[-1]
+_GL32_T, _GL32_W = np.polynomial.legendre.leggauss(32)
+
+
+def _reduced_third(c, x):
+    return 60 * c[..., 0] * x**2 + 6 * c[..., 1] - 6 * c[..., 4] / x**4
+
+
+def _levels_to_x(c, beta, u1, b, x1):
+    """x in [b, x1] where beta (u1 - u(x)) equals each level (bisection; u monotone)."""
+    cc = c[:, None, :]
+    G_b = beta * (u1 - reduced_energy(c, b))
+    target = np.minimum(_LEVELS[None, :], G_b[:, None])
+    lo = np.repeat(b[:, None], _LEVELS.size, axis=1)
+    hi = np.repeat(x1[:, None], _LEVELS.size, axis=1)
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        G = beta[:, None] * (u1[:, None] - reduced_energy(cc, mid))
+        below = G > target  # too far downhill: move toward x1
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+    x = 0.5 * (lo + hi)
+    x[:, 0] = x1
+    x = np.where(target >= G_b[:, None], b[:, None], x)
+    return x[:, ::-1], G_b  # ascending
+
+
+def _log_deep_slide(c, beta, b, y_deep):
+    """log int_b^{y_deep} L(y) dy with the Laplace series for L (see module doc)."""
+    half = 0.5 * (y_deep - b)
+    y = (0.5 * (y_deep + b))[:, None] + half[:, None] * _GL32_T
+    cc = c[:, None, :]
+    d1 = reduced_force(cc, y)
+    d2 = reduced_curvature(cc, y)
+    d3 = _reduced_third(cc, y)
+    bb = beta[:, None]
+    L = 1.0 / d1 - d2 / (bb * d1**3) + (3 * d2**2 - d1 * d3) / (bb**2 * d1**5)
+    with np.errstate(divide="ignore"):
+        return np.log(half * np.sum(L * _GL32_W, axis=1))
+
+
+def contact_log_mfpt(landscape, s, beta, absorb_at: float) -> np.ndarray:
+    """log(T / tau0) of the overdamped a-coordinate model; tau0 = gamma a2(0)^2 / U_b.
+
+    s: reduced loads, beta: U_b / kT_eff (arrays of one shape).
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    beta = np.broadcast_to(np.asarray(beta, dtype=float), s.shape).copy()
+    c = landscape.coefficients(s)
+    eq = landscape.equilibria(s)
+    x1, x2, gap = eq.x1, eq.x2, eq.gap
+    k1, k2 = landscape.reduced_curvatures(s)
+    u2 = reduced_energy(c, x2)
+    w1 = 1.0 / np.sqrt(beta * k1)
+    if math.isfinite(landscape.x_wall):
+        w2 = 1.0 / (beta * np.abs(reduced_force(c, x2)))
+    else:
+        w2 = 1.0 / np.sqrt(beta * np.abs(k2))
+    u1 = reduced_energy(c, x1)
+    b = absorb_at * x1
+    mid = x1 + 0.5 * gap
+    R = _reflect_point(c, x2, u2, beta, w2, landscape.x_wall)
+    h1 = np.minimum(w1, gap) / 3.0
+    h2 = np.minimum(w2, gap) / 3.0
+    past, G_b = _levels_to_x(c, beta, u1, b, x1)
+    y_deep = past[:, 0]
+    segments = [
+        past,
+        graded_breaks(x1, mid, h1, toward_hi=False),
+        graded_breaks(mid, x2, h2, toward_hi=True),
+        graded_breaks(x2, R, h2, toward_hi=False),
+    ]
+    cc = c[:, None, :]
+    bb = beta[:, None]
+    log_beta = np.log(beta)[:, None]
+
+    def log_ps(x):
+        return -bb * (reduced_energy(cc, x) - u2[:, None])
+
+    def log_D(x):
+        return np.broadcast_to(-log_beta, x.shape)
+
+    log_T = log_mfpt(log_ps, log_D, segments, n_outer_segments=3)
+    deep = G_b > _DEEP
+    if np.any(deep):
+        log_T[deep] = np.logaddexp(log_T[deep], _log_deep_slide(c[deep], beta[deep], b[deep], y_deep[deep]))
+    return log_T
+
+
+def run_mfpt(config, rows) -> MethodResult:
+    setup = config.setup
+    du, beta, _k1, _k2, columns = contact_scales(setup, rows)
+    log_T = contact_log_mfpt(setup.landscape, rows.reduced_load, beta, setup.absorb_at)
+    columns.update(rate_columns(-(log_T + math.log(setup.time_scale))))
+    return MethodResult(columns)
+
+
+def _cost(config, rows):
+    return np.full(len(rows), 2e-4)
+
+
+register(Method("mfpt", run_mfpt, dict(COMMON_COLUMNS), cost=_cost, batch_size=2048,
+                description="exact mean first-passage time of the overdamped a-coordinate "
+                            "diffusion (quadrature), rate = 1/MFPT"))

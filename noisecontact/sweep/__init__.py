@@ -1,0 +1,1 @@
+"""Sweeps: grid -> work units -> executor -> methods -> store."""

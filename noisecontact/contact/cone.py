@@ -9,13 +9,14 @@ satisfy p = 6 z^4 - 2 sqrt(6) z^3 (z = sqrt(x')), whose minimum pc = -9/32 sits 
 z* = sqrt(6)/4.  Hence
 
     Pc  = -54 W^2 / (pi E* tan^3 b),
-    a2(0) = (2/3) L,   U_b = (4/27) E0 = 2304 W^3 sec(b) / (27 pi E*^2 tan^4 b)  (~ W^3/E*^2).
+    a2(0) = (2/3) L,   U_b = (4/27) E0 = 9216 W^3 sec(b) / (27 pi E*^2 tan^4 b)  (~ W^3/E*^2).
 
 In x = a/a2(0), u = U/U_b:  u = 2 x^3 - 3 x^2 + (81 s/64) x - (2187 s^2/32768)/x.
 
 The roots come from z = z* + w with 4.5 w^2 + 4 sqrt(6) w^3 + 6 w^4 = (9/32)(1 - s), an
-exact rewriting whose roots are well conditioned even as s -> 1 (no double root in w
-after dividing out the scale), solved by safeguarded Newton in numba.
+exact rewriting whose roots are well conditioned as s -> 1; for s < 1/2 the small root
+is solved in z itself (2 z^3 (sqrt 6 - 3 z) = 9 s/32), where z* + w would cancel.
+Both by safeguarded Newton in numba.
 """
 from __future__ import annotations
 
@@ -73,12 +74,42 @@ def _solve(delta, lo, hi, w):
 
 
 @numba.njit(cache=True)
-def _cone_roots(s, w1, w2):
+def _small_root(s):
+    # 2 z^3 (sqrt6 - 3 z) = 9 s / 32 on (0, z*): increasing in z, well conditioned for
+    # small s, where z* + w would lose the digits of a tiny z to cancellation
+    target = 9.0 * s / 32.0
+    lo, hi = 0.0, _Z_STAR
+    z = (target / (2.0 * _R6)) ** (1.0 / 3.0)
+    for _ in range(200):
+        f = 2.0 * z**3 * (_R6 - 3.0 * z) - target
+        if f > 0.0:
+            hi = z
+        else:
+            lo = z
+        d = 6.0 * z * z * (_R6 - 4.0 * z)
+        z_new = z - f / d if d > 0.0 else 0.5 * (lo + hi)
+        if not (lo < z_new < hi):
+            z_new = 0.5 * (lo + hi)
+        if abs(z_new - z) <= 2e-16 * z:
+            return z_new
+        z = z_new
+    return z
+
+
+@numba.njit(cache=True)
+def _cone_roots(s, z1, z2, dz):
     for i in range(s.size):
         delta = (9.0 / 32.0) * (1.0 - s[i])
         w_pos = min(math.sqrt(delta / 4.5), _R6 / 12.0)
-        w2[i] = _solve(delta, 0.0, _R6 / 12.0 + 1e-15, w_pos)
-        w1[i] = _solve(delta, -_Z_STAR, 0.0, -min(math.sqrt(delta / 4.5), 0.9 * _Z_STAR))
+        w2 = _solve(delta, 0.0, _R6 / 12.0 + 1e-15, w_pos)
+        z2[i] = _Z_STAR + w2
+        if s[i] < 0.5:
+            z1[i] = _small_root(s[i])
+            dz[i] = z2[i] - z1[i]
+        else:
+            w1 = _solve(delta, -_Z_STAR, 0.0, -min(math.sqrt(delta / 4.5), 0.9 * _Z_STAR))
+            z1[i] = _Z_STAR + w1
+            dz[i] = w2 - w1
 
 
 @dataclass(frozen=True)
@@ -105,7 +136,7 @@ class Cone(Landscape):
     @property
     def energy_scale(self) -> float:
         b = self._beta
-        return 2304.0 * self.W**3 / (27.0 * math.pi * self.E_star**2 * math.tan(b) ** 4 * math.cos(b))
+        return 4.0 * 2304.0 * self.W**3 / (27.0 * math.pi * self.E_star**2 * math.tan(b) ** 4 * math.cos(b))
 
     def coefficients(self, s):
         s = np.asarray(s, dtype=float)
@@ -116,10 +147,9 @@ class Cone(Landscape):
     def equilibria(self, s):
         s = np.asarray(s, dtype=float)
         flat = np.ascontiguousarray(s.ravel())
-        w1, w2 = np.empty_like(flat), np.empty_like(flat)
-        _cone_roots(flat, w1, w2)
-        w1, w2 = w1.reshape(s.shape), w2.reshape(s.shape)
-        z1, z2 = _Z_STAR + w1, _Z_STAR + w2
+        z1, z2, dz = np.empty_like(flat), np.empty_like(flat), np.empty_like(flat)
+        _cone_roots(flat, z1, z2, dz)
+        z1, z2, dz = z1.reshape(s.shape), z2.reshape(s.shape), dz.reshape(s.shape)
         x1, x2 = 1.5 * z1 * z1, 1.5 * z2 * z2
-        gap = 1.5 * (w2 - w1) * (z1 + z2)
+        gap = 1.5 * dz * (z1 + z2)
         return Equilibria(x1, x2, gap)

@@ -14,9 +14,10 @@ outer one.  Relative accuracy is ~1e-10 (tests compare with scipy's adaptive qua
 Past the barrier (b < y < a1) the outer integrand is I(y)/p_s(y), a ratio whose
 denominator falls by e^{-G} over the segment; panel breakpoints there are placed at
 equal steps of G = beta (u1 - u(y)) so that no panel spans more than a factor e^2.5,
-and where G > 65 the walker only slides downhill: there the integrand is the Laplace
-endpoint series 1/u1 - u2/(beta u1^3) + (3 u2^2 - u1 u3)/(beta^2 u1^5) (u_k the k-th
-derivative of u), exact to terms of relative size (u2/(beta u1^2))^3 and e^{-65}.
+and where G > 100 the walker only slides downhill: there the integrand is the Laplace
+endpoint series 1/u1 - u2/(beta u1^3) + (3 u2^2 - u1 u3)/(beta^2 u1^5) - ... (u_k the
+k-th derivative of u; four terms), exact to terms of relative size 105 (u2/(beta u1^2))^4
+and e^{-100}.
 
 The `mfpt` method applies it to the overdamped a-coordinate dynamics that Kramers'
 formula assumes (mass m, friction m / tau_L, kT_eff = m K tau_L / 2): p_s = e^{-U/kT},
@@ -134,13 +135,17 @@ def _reflect_point(coeffs, x2, u2, beta, width, x_wall: float) -> np.ndarray:
 
 
 #: G = beta (u1 - u) levels of the panel breakpoints past the barrier top
-_LEVELS = np.concatenate([0.5 * np.linspace(0.0, 3.2, 11) ** 2, np.arange(7.5, 65.1, 2.5)])
+_LEVELS = np.concatenate([0.5 * np.linspace(0.0, 3.2, 11) ** 2, np.arange(7.5, 100.1, 2.5)])
 _DEEP = _LEVELS[-1]
 _GL32_T, _GL32_W = np.polynomial.legendre.leggauss(32)
 
 
 def _reduced_third(c, x):
     return 60 * c[..., 0] * x**2 + 6 * c[..., 1] - 6 * c[..., 4] / x**4
+
+
+def _reduced_fourth(c, x):
+    return 120 * c[..., 0] * x + 24 * c[..., 4] / x**5
 
 
 def _levels_to_x(c, beta, u1, b, x1):
@@ -170,8 +175,11 @@ def _log_deep_slide(c, beta, b, y_deep):
     d1 = reduced_force(cc, y)
     d2 = reduced_curvature(cc, y)
     d3 = _reduced_third(cc, y)
+    d4 = _reduced_fourth(cc, y)
     bb = beta[:, None]
-    L = 1.0 / d1 - d2 / (bb * d1**3) + (3 * d2**2 - d1 * d3) / (bb**2 * d1**5)
+    # int_0^inf e^{-phi} = sum_n t^(n+1)(0) for the inverse t(phi) (series reversion)
+    L = (1.0 / d1 - d2 / (bb * d1**3) + (3 * d2**2 - d1 * d3) / (bb**2 * d1**5)
+         - (15 * d2**3 - 10 * d1 * d2 * d3 + d1**2 * d4) / (bb**3 * d1**7))
     with np.errstate(divide="ignore"):
         return np.log(half * np.sum(L * _GL32_W, axis=1))
 

@@ -1,0 +1,162 @@
+"""Exact overdamped drift velocity on a tilted periodic potential (appendix, eqs. A5-A6).
+
+In the strong-friction limit eq. A5 becomes the Smoluchowski equation of a particle of
+friction gamma = m / tau_L (the rolling inertia factor 7/5 multiplies only the inertia
+and drops out) in the potential
+
+    V(x) = (U_b / 2) sin(2 pi x / lambda) - F x,     Fc = pi U_b / lambda   (NOTES.md)
+
+at temperature kT_eff = m K tau_L / 2.  Its stationary drift velocity is the
+Stratonovich formula (Risken ch. 11; Reimann, Phys. Rep. 361 (2002) eq. 2.42):
+
+    v = lambda (1 - e^{-f}) D / (lambda^2 J),   D = kT_eff tau_L / m,   f = F lambda / kT_eff,
+    J = int_0^1 dx int_0^1 dy exp[phi(x) - phi(x - y)],   phi(x) = V(lambda x) / kT_eff.
+
+Because phi(z - 1) = phi(z) + f, the inner integral over one period behind x is
+e^{phi(x)} [ A(x) + e^{-f} (A(a + 1) - A(x)) ] with the running integral
+A(x) = int_a^x e^{-phi}, for any window [a, a + 1].  So J is a single sweep of running
+integrals, evaluated here in log space (no overflow at any barrier) on 4 x 24 panels
+graded toward the well bottom and the barrier top, each with 16 Chebyshev-Lobatto nodes
+(the same spectral integration matrices as `rates.mfpt`).  Relative accuracy is better
+than 1e-9 from free drift to barriers of hundreds of kT_eff (tests compare with a direct
+double integral and with high-precision mpmath quadrature).
+
+Limits (tested): as U_b -> 0, v -> F tau_L / m (free drift); at high barrier,
+v -> lambda (k+ - k-) with Kramers' overdamped k+ = sqrt(V''_min |V''_max|) / (2 pi gamma)
+e^{-Delta V / kT} and backflow k- = k+ e^{-f}.
+
+`drift_mobility(b, f)` is the dimensionless core (v over the free drift F tau_L / m);
+`drift_exact(F, K, wavelength, U_b, m, tau_L)` takes SI values.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .mfpt import _S, _T, _W, graded_breaks
+
+PANELS = 24  # panels per graded segment (4 segments per period)
+
+_SP = _W[None, :] - _S  # (_SP f)_i = int_{-1}^{t_i} f (prefix within a panel)
+
+
+def _phi(b, f, x):
+    return 0.5 * b * np.sin(2.0 * math.pi * x) - f * x
+
+
+def _layout(b, f):
+    """Panel breakpoints (n, 4 * PANELS + 1) over one window [a, a + 1]."""
+    b = np.asarray(b, dtype=float)
+    f = np.asarray(f, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(b > 0, f / (np.pi * np.maximum(b, 1e-300)), np.inf)
+    tilted = s < 1.0
+    theta = np.arccos(np.clip(np.where(tilted, s, 1.0), -1.0, 1.0))  # 0 where untilted
+    # local length scales of phi: quadratic and cubic widths at the extrema (or at the
+    # bottleneck x = 0 when there are none), and the scale of the tilt itself
+    curv = 2.0 * math.pi**2 * b * np.sin(theta)
+    third = 4.0 * math.pi**3 * b * np.cos(theta) + 1e-300
+    with np.errstate(divide="ignore"):
+        w2 = np.where(curv > 0, 1.0 / np.sqrt(np.maximum(curv, 1e-300)), np.inf)
+    w3 = (1.0 / third) ** (1.0 / 3.0)
+    h = np.minimum(np.minimum(w2, w3), 0.5) / 3.0
+    # tilted: window starts at the well bottom a = -theta / 2 pi, barrier top at +theta / 2 pi
+    a = np.where(tilted, -theta / (2 * math.pi), 0.0)
+    xmax = np.where(tilted, theta / (2 * math.pi), 0.5)
+    mid1 = 0.5 * (a + xmax)
+    mid2 = 0.5 * (xmax + a + 1.0)
+    ht = np.where(tilted, np.minimum(h, 0.5 * (xmax - a)), h)
+    h_flat = np.where(tilted, ht, 0.5 / PANELS)  # untilted: only the bottleneck at a is special
+    segs = [
+        graded_breaks(a, mid1, ht, toward_hi=False, panels=PANELS),
+        graded_breaks(mid1, xmax, h_flat, toward_hi=True, panels=PANELS),
+        graded_breaks(xmax, mid2, h_flat, toward_hi=False, panels=PANELS),
+        graded_breaks(mid2, a + 1.0, ht, toward_hi=True, panels=PANELS),
+    ]
+    return np.concatenate([segs[0]] + [sg[:, 1:] for sg in segs[1:]], axis=1)
+
+
+def log_J(b, f) -> np.ndarray:
+    """log of the Stratonovich double integral J(b, f) (see module doc), vectorised."""
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    f = np.atleast_1d(np.asarray(f, dtype=float))
+    b, f = np.broadcast_arrays(b, f)
+    b, f = b.ravel(), f.ravel()
+    breaks = _layout(b, f)
+    left, right = breaks[:, :-1], breaks[:, 1:]
+    half = 0.5 * (right - left)
+    x = (0.5 * (left + right))[:, :, None] + half[:, :, None] * _T  # (n, P, m)
+    bb, ff = b[:, None, None], f[:, None, None]
+    phi = _phi(bb, ff, x)
+    g = -phi  # log of the inner integrand e^{-phi}
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        c = np.max(g, axis=2, keepdims=True)
+        e = np.exp(g - c)
+        pre = np.maximum(half[:, :, None] * np.einsum("npj,ij->npi", e, _SP), 0.0)
+        suf = np.maximum(half[:, :, None] * np.einsum("npj,ij->npi", e, _S), 0.0)
+        tot = np.log(half * np.einsum("npj,j->np", e, _W)) + c[:, :, 0]
+        n = b.size
+        ninf = np.full((n, 1), -np.inf)
+        prefix = np.logaddexp.accumulate(tot, axis=1)
+        before = np.concatenate([ninf, prefix[:, :-1]], axis=1)
+        suffix = np.logaddexp.accumulate(tot[:, ::-1], axis=1)[:, ::-1]
+        after = np.concatenate([suffix[:, 1:], ninf], axis=1)
+        logA = np.logaddexp(np.log(pre) + c, before[:, :, None])  # int_a^x e^{-phi}
+        logB = np.logaddexp(np.log(suf) + c, after[:, :, None])  # int_x^{a+1} e^{-phi}
+        inner = np.logaddexp(logA, logB - ff)
+        outer = phi + inner + np.log(_W) + np.log(half)[:, :, None]
+        mx = np.max(outer, axis=(1, 2))
+        return mx + np.log(np.sum(np.exp(outer - mx[:, None, None]), axis=(1, 2)))
+
+
+def _log_one_minus_exp(f):
+    """log(1 - e^{-f}) for f > 0, accurate for tiny and huge f."""
+    f = np.asarray(f, dtype=float)
+    with np.errstate(divide="ignore"):
+        return np.where(f < 0.6931, np.log(-np.expm1(-f)), np.log1p(-np.exp(-f)))
+
+
+def log_drift_mobility(b, f) -> np.ndarray:
+    """log(v / v_free), v_free = F tau_L / m: b = U_b / kT_eff >= 0, f = F lambda / kT_eff > 0."""
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    f = np.atleast_1d(np.asarray(f, dtype=float))
+    if np.any(~np.isfinite(b)) or np.any(b < 0) or np.any(~np.isfinite(f)) or np.any(f <= 0):
+        raise ValueError("drift: need finite U_b / kT_eff >= 0 and F lambda / kT_eff > 0")
+    return _log_one_minus_exp(f) - np.log(f) - log_J(b, f)
+
+
+def drift_mobility(b, f) -> np.ndarray:
+    """v / (F tau_L / m) in (0, 1]."""
+    return np.exp(log_drift_mobility(b, f))
+
+
+def log_drift_exact(F, K, wavelength, U_b, m, tau_L) -> np.ndarray:
+    """log of the exact overdamped drift velocity (m/s) for SI inputs (see module doc)."""
+    F = np.asarray(F, dtype=float)
+    kT = 0.5 * m * np.asarray(K, dtype=float) * tau_L
+    b = U_b / kT
+    f = F * wavelength / kT
+    return np.log(F * tau_L / m) + log_drift_mobility(b, f).reshape(np.broadcast(b, f).shape)
+
+
+def drift_exact(F, K, wavelength, U_b, m, tau_L) -> np.ndarray:
+    """Exact overdamped drift velocity (m/s): F (N), K (m^2/s^3), wavelength (m), U_b
+    (J, peak-to-peak of the periodic potential), m (kg), tau_L (s)."""
+    return np.exp(log_drift_exact(F, K, wavelength, U_b, m, tau_L))
+
+
+def kramers_drift(F, K, wavelength, U_b, m, tau_L) -> np.ndarray:
+    """High-barrier limit: lambda (k+ - k-) with overdamped Kramers k+ and backflow k- = k+ e^{-f}.
+
+    Only for F < Fc.  Used by tests and the reproduction script as a reference.
+    """
+    F = np.asarray(F, dtype=float)
+    kT = 0.5 * m * np.asarray(K, dtype=float) * tau_L
+    s = F * wavelength / (math.pi * U_b)
+    theta = np.arccos(s)
+    dV = U_b * (np.sin(theta) - s * theta)
+    k = 2.0 * math.pi**2 * U_b / wavelength**2 * np.sin(theta)  # |V''| at both extrema
+    gamma = m / tau_L
+    kplus = k / (2 * math.pi * gamma) * np.exp(-dV / kT)
+    return wavelength * kplus * (-np.expm1(-F * wavelength / kT))

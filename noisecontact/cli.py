@@ -36,18 +36,34 @@ def cli():
 @click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
               help="Results file (HDF5). Default: <config name>.h5 in the current folder.")
-@click.option("--overwrite", is_flag=True, help="Replace an existing results file.")
+@click.option("--overwrite", is_flag=True, help="Replace an existing results file (and discard unfinished work).")
+@click.option("--resume", is_flag=True,
+              help="Continue an interrupted run of the same config/seed/shard from its journal "
+                   "(<output>.partial.d); starts fresh if there is none; exits 0 if OUTPUT is already complete.")
+@click.option("--shard", "shard_text", metavar="I/N|slurm", default=None,
+              help="Compute only shard I of N (0 <= I < N; cost-balanced, deterministic); 'slurm' reads "
+                   "SLURM_ARRAY_TASK_ID/COUNT/MIN. Combine the parts with `noisecontact merge`.")
+@click.option("--max-batch", type=click.IntRange(min=1), default=None,
+              help="At most this many rows per work unit (commit granularity: a kill loses less).")
 @click.option("--dry-run", is_flag=True, help="Print the grid, methods and cost estimate; write nothing.")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Worker processes (default: all cores).")
 @click.option("--quiet", is_flag=True, help="No progress output.")
-def sweep(config_path, output, overwrite, dry_run, workers, quiet):
-    """Run the sweep described by CONFIG (YAML) and write rates to an HDF5 file."""
+def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run, workers, quiet):
+    """Run the sweep described by CONFIG (YAML) and write rates to an HDF5 file.
+
+    Exit codes: 0 done, 2 bad input, 75 stopped by SIGTERM/SIGINT/SIGUSR1 after committing
+    finished work (rerun with --resume), 1 other failure.
+    """
     from .config import load_config
     from .sweep.run import plan, run_sweep
     from .sweep.executors import default_workers
+    from .sweep.shard import parse_shard
 
+    if resume and overwrite:
+        _fail_input("--resume and --overwrite contradict each other; pick one")
     config = load_config(config_path)
+    shard = parse_shard(shard_text) if shard_text is not None else None
     out = Path(output) if output else Path(Path(config_path).stem + ".h5")
     if dry_run:
         grid = config.grid()
@@ -63,22 +79,60 @@ def sweep(config_path, output, overwrite, dry_run, workers, quiet):
                        f"a2(0) = {ls.length_scale:.6g} m")
         w = workers or default_workers()
         total = 0.0
-        for method, rows, cost in plan(config):
+        steps = plan(config, shard)
+        if shard is not None:
+            click.echo(f"shard    {shard} ({shard.source}): {len(steps[0][1]) if steps else 0} of {len(grid)} rows")
+        for method, rows, cost in steps:
             total += float(np.sum(cost))
             click.echo(f"method   {method.name:<18} {len(rows)} rows, est. {np.sum(cost):.3g} CPU-s"
                        f"  ({method.description})")
         click.echo(f"estimate {total:.3g} CPU-s, ~{total / w:.3g} s wall on {w} worker(s)")
         click.echo(f"output   {out} (not written: dry run)")
         return
+    from .store import has_partial, journal_path, partial_path
+
+    if out.exists() and resume and not has_partial(out):
+        _already_complete(out, config, shard)
+        if not quiet:
+            click.echo(f"{out} is already complete; nothing to resume", err=True)
+        return
+    if out.exists() and resume:
+        _already_complete(out, config, shard)  # finished, but killed before the journal was removed
+        import shutil
+
+        shutil.rmtree(journal_path(out), ignore_errors=True)
+        partial_path(out).unlink(missing_ok=True)
+        if not quiet:
+            click.echo(f"{out} is already complete; removed its leftover journal", err=True)
+        return
     if out.exists() and not overwrite:
         _fail_input(f"{out} exists; pass --overwrite to replace it (existing results are never overwritten silently)")
-    from .store import partial_path
-
-    if partial_path(out).exists() and not overwrite:
-        _fail_input(f"{partial_path(out)} holds an interrupted run; pass --overwrite to discard it")
-    path = run_sweep(config, out, workers=workers, overwrite=overwrite, quiet=quiet)
+    if has_partial(out) and not (overwrite or resume):
+        where = journal_path(out) if journal_path(out).exists() else partial_path(out)
+        _fail_input(f"{where} holds an interrupted run; pass --resume to continue it or --overwrite to discard it")
+    path = run_sweep(config, out, workers=workers, overwrite=overwrite, quiet=quiet, resume=resume,
+                     shard=shard, max_batch=max_batch)
     if not quiet:
         click.echo(f"wrote {path}", err=True)
+
+
+def _already_complete(out, config, shard) -> None:
+    """With --resume on an existing OUTPUT: fine if it is this very sweep, finished."""
+    from .store import open_results_file
+
+    h5 = open_results_file(out)
+    try:
+        a = h5.attrs
+        same = (str(a.get("config_sha256", "")) == config.sha256 and int(a.get("seed", -1)) == config.seed)
+        want_shard = str(shard) if shard is not None and shard.count > 1 else ""
+        have_shard = a.get("shard", "")
+        have_shard = have_shard.decode() if isinstance(have_shard, bytes) else str(have_shard)
+        finished = bool(a.get("complete", False)) or (bool(have_shard) and "shard/rows" in h5)
+    finally:
+        h5.close()
+    if not same or want_shard != have_shard or not finished:
+        _fail_input(f"{out} exists and is not a finished run of this config/seed/shard; "
+                    "pass --overwrite to replace it")
 
 
 # ----------------------------------------------------------------------------------

@@ -100,6 +100,19 @@ class Equilibria:
     gap: np.ndarray
 
 
+@dataclass(frozen=True)
+class Analysis:
+    """Everything rate formulas need at reduced loads s, computed in one pass."""
+
+    coeffs: np.ndarray
+    x1: np.ndarray
+    x2: np.ndarray
+    gap: np.ndarray
+    barrier: np.ndarray  # Delta u
+    k1: np.ndarray  # |u''(x1)|
+    k2: np.ndarray  # u''(x2) (curvature at the wall for the punch)
+
+
 class Landscape(ABC):
     """A contact geometry: SI scales plus a universal dimensionless energy u(x; s).
 
@@ -136,52 +149,50 @@ class Landscape(ABC):
     def equilibria(self, s: np.ndarray) -> Equilibria:
         """Barrier top x1 and stable state x2 for 0 < s < 1 (cancellation-free)."""
 
-    def reduced_barrier(self, s: np.ndarray) -> np.ndarray:
-        """Delta u(s) = u(x1) - u(x2) >= 0, accurate to rounding also near Pc.
+    def analyze(self, s: np.ndarray) -> Analysis:
+        """Roots, barrier and curvatures at reduced loads s (any shape), cancellation-free.
 
-        Away from Pc the direct difference is exact enough; where it is small (< 0.25)
-        it is integrated as int_{x1}^{x2} -u'(x) dx with -u' in the factored form
-        (x - x1)(x2 - x) Q(x) / x^2, whose factors carry no cancellation.
+        Away from Pc the direct difference u(x1) - u(x2) is exact enough; where it is
+        small (< 0.25) the barrier is int_{x1}^{x2} -u'(x) dx with -u' in the factored form
+        (x - x1)(x2 - x) Q(x) / x^2, whose factors carry no cancellation, and the
+        curvatures are u''(x_i) = +-(x2 - x1) Q(x_i) / x_i^2.
         """
         shape = np.shape(s)
-        s = np.atleast_1d(np.asarray(s, dtype=float))
+        s = np.atleast_1d(np.asarray(s, dtype=float)).ravel()
         c = self.coefficients(s)
         eq = self.equilibria(s)
-        direct = reduced_energy(c, eq.x1) - reduced_energy(c, eq.x2)
-        small = direct < 0.25
-        if not np.any(small):
-            return np.maximum(direct, 0.0).reshape(shape)
-        cs, x1, x2, d = c[small], eq.x1[small], eq.x2[small], eq.gap[small]
-        q = _quotient_poly(cs, x1, x2)
-        t = _GL_T
-        x = x1[:, None] + d[:, None] * t
-        integrand = -(d[:, None] * t) * (d[:, None] * (1.0 - t)) * _polyval(q[:, None, :], x) / x**2
-        out = direct.copy()
-        out[small] = np.abs(d * np.sum(integrand * _GL_W, axis=-1))
-        return np.maximum(out, 0.0).reshape(shape)
+        du = self._direct_or_exact_barrier(s, c, eq)
+        k1 = np.abs(reduced_curvature(c, eq.x1))
+        k2 = reduced_curvature(c, eq.x2)
+        if not math.isfinite(self.x_wall):
+            near = du < 0.25
+            if np.any(near):
+                x1, x2, d = eq.x1[near], eq.x2[near], eq.gap[near]
+                q = _quotient_poly(c[near], x1, x2)
+                x = x1[:, None] + d[:, None] * _GL_T
+                integrand = -(d[:, None] * _GL_T) * (d[:, None] * (1.0 - _GL_T)) * _polyval(q[:, None, :], x) / x**2
+                du[near] = np.abs(d * np.sum(integrand * _GL_W, axis=-1))
+                k1[near] = np.abs(d * _polyval(q, x1) / x1**2)
+                k2[near] = np.abs(d * _polyval(q, x2) / x2**2)
+        r = lambda v: v.reshape(shape)  # noqa: E731
+        return Analysis(c.reshape(shape + (5,)), r(eq.x1), r(eq.x2), r(eq.gap), r(np.maximum(du, 0.0)), r(k1), r(k2))
+
+    def _direct_or_exact_barrier(self, s, c, eq) -> np.ndarray:
+        """Delta u by direct difference (geometries with a closed form override this)."""
+        return reduced_energy(c, eq.x1) - reduced_energy(c, eq.x2)
+
+    def reduced_barrier(self, s: np.ndarray) -> np.ndarray:
+        """Delta u(s) = u(x1) - u(x2) >= 0, accurate to rounding also near Pc."""
+        return self.analyze(s).barrier
 
     def reduced_curvatures(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(k1, k2) = (|u''(x1)|, u''(x2)), cancellation-free via the factored u'.
+        """(k1, k2) = (|u''(x1)|, u''(x2)), cancellation-free near Pc.
 
         For a well at a wall (punch) k2 is the curvature there, which does not set the
         escape rate; use `wall_force` instead.
         """
-        shape = np.shape(s)
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        c = self.coefficients(s)
-        eq = self.equilibria(s)
-        k1 = np.abs(reduced_curvature(c, eq.x1))
-        k2 = reduced_curvature(c, eq.x2)
-        if math.isfinite(self.x_wall):
-            return k1.reshape(shape), k2.reshape(shape)
-        # the direct sum cancels only near Pc (where the barrier is small); there use
-        # u''(x_i) = +-(x2 - x1) Q(x_i) / x_i^2 from the factored derivative.
-        near = (reduced_energy(c, eq.x1) - reduced_energy(c, eq.x2)) < 0.25
-        if np.any(near):
-            q = _quotient_poly(c[near], eq.x1[near], eq.x2[near])
-            k1[near] = np.abs(eq.gap[near] * _polyval(q, eq.x1[near]) / eq.x1[near] ** 2)
-            k2[near] = np.abs(eq.gap[near] * _polyval(q, eq.x2[near]) / eq.x2[near] ** 2)
-        return k1.reshape(shape), k2.reshape(shape)
+        a = self.analyze(s)
+        return a.k1, a.k2
 
     def wall_force(self, s: np.ndarray) -> np.ndarray:
         """|du/dx| at the wall (a well bounded by a wall, not by curvature)."""

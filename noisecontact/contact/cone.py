@@ -43,31 +43,21 @@ def _dg(w):
 
 
 @numba.njit(cache=True)
-def _solve(delta, lo, hi, w):
-    # safeguarded Newton on the monotone g(w) = delta over the bracket [lo, hi]
-    increasing = hi > 0.0
-    for _ in range(200):
+def _solve(delta, lo, hi, w, increasing):
+    # safeguarded Newton for the monotone g(w) = delta on the bracket [lo, hi]
+    for _ in range(100):
         f = _g(w) - delta
         if f == 0.0:
             return w
         if (f > 0.0) == increasing:
-            hi_new, lo_new = w, lo
+            hi = w
         else:
-            hi_new, lo_new = hi, w
-        if increasing:
-            lo, hi = lo_new, hi_new
-        else:
-            # for the decreasing branch the bracket is [lo, hi] with g(lo) > delta
-            if f > 0.0:
-                lo, hi = w, hi
-            else:
-                lo, hi = lo, w
+            lo = w
         d = _dg(w)
-        step = f / d if d != 0.0 else 0.0
-        w_new = w - step
-        if not (lo < w_new < hi) or d == 0.0:
+        w_new = w - f / d if d != 0.0 else 0.5 * (lo + hi)
+        if not (lo < w_new < hi):
             w_new = 0.5 * (lo + hi)
-        if abs(w_new - w) <= 1e-17 + 2e-16 * abs(w):
+        if abs(w_new - w) <= 4e-16 * abs(w_new) or hi - lo <= 4e-16 * abs(w_new):
             return w_new
         w = w_new
     return w
@@ -101,13 +91,13 @@ def _cone_roots(s, z1, z2, dz):
     for i in range(s.size):
         delta = (9.0 / 32.0) * (1.0 - s[i])
         w_pos = min(math.sqrt(delta / 4.5), _R6 / 12.0)
-        w2 = _solve(delta, 0.0, _R6 / 12.0 + 1e-15, w_pos)
+        w2 = _solve(delta, 0.0, _R6 / 12.0 + 1e-15, w_pos, True)
         z2[i] = _Z_STAR + w2
         if s[i] < 0.5:
             z1[i] = _small_root(s[i])
             dz[i] = z2[i] - z1[i]
         else:
-            w1 = _solve(delta, -_Z_STAR, 0.0, -min(math.sqrt(delta / 4.5), 0.9 * _Z_STAR))
+            w1 = _solve(delta, -_Z_STAR, 0.0, -min(math.sqrt(delta / 4.5), 0.9 * _Z_STAR), False)
             z1[i] = _Z_STAR + w1
             dz[i] = w2 - w1
 

@@ -55,15 +55,9 @@ class FlatPunch(Landscape):
         gap = -np.expm1((2.0 / 3.0) * log_s)
         return Equilibria(x1, np.ones_like(s), gap)
 
-    def reduced_barrier(self, s):
-        s = np.asarray(s, dtype=float)
-        eq = self.equilibria(s)
+    def _direct_or_exact_barrier(self, s, c, eq):
+        # exact and cancellation-free; u''(x1) = -2 - 4 s^2 / x1^3 = -6 for every load
         return eq.gap**2 * (1.0 + 2.0 * eq.x1)
-
-    def reduced_curvatures(self, s):
-        s = np.asarray(s, dtype=float)
-        # u''(x1) = -2 - 4 s^2 / x1^3 = -6 for every load; u''(1) = -2 - 4 s^2.
-        return np.full_like(s, 6.0), -2.0 - 4.0 * s**2
 
     def paper_eq10_barrier(self, P):
         """Eq. (10) as printed, W a^2 [0.89 (P/Pc)^2 (1 - (Pc/P)^(2/3)) + 0.44 (1 - (P/Pc)^(4/3))],

@@ -11,6 +11,7 @@ NOTES.md), y2 - y1 = sqrt(1 - s) exactly: no cancellation anywhere.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -54,7 +55,8 @@ class Sphere(Landscape):
         gap = root / (x1 * x1 + x1 * x2 + x2 * x2)
         return Equilibria(x1, x2, gap)
 
-    def reduced_curvatures(self, s):
-        # u''(x1) = -u''(x2) = 10 sqrt(1 - s): omega1 = omega2 (see eq. 5).
+    def analyze(self, s):
+        # closed forms: u''(x1) = -u''(x2) = 10 sqrt(1 - s), so omega1 = omega2 (eq. 5)
+        a = super().analyze(s)
         k = 10.0 * np.sqrt(1.0 - np.asarray(s, dtype=float))
-        return k, k.copy()
+        return dataclasses.replace(a, k1=k, k2=k.copy())

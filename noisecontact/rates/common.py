@@ -12,8 +12,8 @@ def contact_scales(setup, rows):
     s = rows.reduced_load
     kT = setup.kT_eff(rows.K)
     beta = ls.energy_scale / kT
-    du = ls.reduced_barrier(s)
-    k1, k2 = ls.reduced_curvatures(s)
+    an = ls.analyze(s)
+    du, k1, k2 = an.barrier, an.k1, an.k2
     # omega_b tau_L: the barrier frequency in units of the friction rate 1/tau_L
     omega_b = np.sqrt(k1 * ls.energy_scale / (ls.length_scale**2 * setup.m))
     columns = {

@@ -1,16 +1,30 @@
-"""Run a sweep: config -> work units -> pool -> methods -> store (parent writes only)."""
+"""Run a sweep: config -> work units -> pool -> methods -> journal -> HDF5 (parent writes only).
+
+Crash safety (store.py, sweep/journal.py): each finished work unit is committed durably
+the moment it arrives, so a `kill -9` at any point loses at most the units in flight;
+`resume=True` recomputes only uncommitted rows.  SIGTERM / SIGINT / SIGUSR1 stop the
+sweep cleanly: no new work is started, units in flight are dropped (they are recomputed
+on resume; rows are pure functions of (config, row)), everything already finished is
+committed, and `Interrupted` is raised (the CLI exits with EXIT_INTERRUPTED = 75).
+"""
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import Interrupted
 from ..methods import get_method
 from ..store import ResultsWriter
 from .executors import make_pool
 from .progress import Progress
 from .tasks import WorkUnit, work_units
+
+#: signals that stop a sweep cleanly (SLURM sends SIGTERM; `sbatch --signal` may pick USR1)
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGINT", "SIGUSR1") if hasattr(signal, n))
 
 
 def _run_unit(args):
@@ -22,46 +36,148 @@ def _run_unit(args):
     return unit, result
 
 
-def plan(config) -> list[tuple]:
-    """(method, rows, estimated seconds) for every method of the config."""
+def plan(config, shard=None) -> list[tuple]:
+    """(method, rows, estimated seconds per row) for every method of the config (of the shard)."""
+    from .shard import shard_rows
+
     grid = config.grid()
+    if shard is not None:
+        grid = grid.take(shard_rows(config, shard))
     out = []
     for name in config.methods:
         m = get_method(name)
         cost = m.cost(config, grid) if m.cost is not None else np.full(len(grid), 1e-5)
-        out.append((m, grid, np.asarray(cost, dtype=float)))
+        out.append((m, grid, np.broadcast_to(np.asarray(cost, dtype=float), (len(grid),))))
     return out
 
 
+class _Stop(BaseException):
+    """Raised by the signal handler to leave whatever the parent is waiting on."""
+
+
+class _SignalGuard:
+    """Turns stop signals into `_Stop`, except while a commit is being written."""
+
+    def __init__(self, enabled: bool = True):
+        self.enabled = enabled and threading.current_thread() is threading.main_thread()
+        self.signum = None
+        self.deferring = False
+        self._old = {}
+
+    def _handler(self, signum, frame):
+        if self.signum is None:
+            self.signum = signum
+        if not self.deferring:
+            raise _Stop()
+
+    def __enter__(self):
+        if self.enabled:
+            for s in STOP_SIGNALS:
+                self._old[s] = signal.signal(s, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        for s, old in self._old.items():
+            signal.signal(s, old)
+        self._old.clear()
+        return False
+
+    def defer(self):
+        guard = self
+
+        class _D:
+            def __enter__(self_inner):
+                guard.deferring = True
+
+            def __exit__(self_inner, *exc):
+                guard.deferring = False
+                return False
+
+        return _D()
+
+    def check(self):
+        if self.signum is not None:
+            raise _Stop()
+
+    @property
+    def name(self) -> str:
+        try:
+            return signal.Signals(self.signum).name
+        except (ValueError, TypeError):
+            return f"signal {self.signum}"
+
+
 def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwrite: bool = False,
-              quiet: bool = False, warn_stream=None) -> Path:
-    """Compute every (method, row) of the config and write `out_path` atomically.
+              quiet: bool = False, warn_stream=None, resume: bool = False, shard=None,
+              max_batch: int | None = None, handle_signals: bool = True) -> Path:
+    """Compute every (method, row) of the config (of `shard`) and write `out_path` atomically.
 
     `pool` is any object with `.map` (and optionally `.imap_unordered`); if None, one
-    is made for `workers` and closed at the end.
+    is made for `workers` and closed at the end.  `resume=True` continues an interrupted
+    run (or starts one if there is none).  `shard` is a `ShardSpec` (rows owned by shard
+    I of N).  `max_batch` caps rows per work unit (commit granularity).
     """
     warn_stream = warn_stream or sys.stderr
     grid = config.grid()
     methods = [get_method(n) for n in config.methods]
-    writer = ResultsWriter(out_path, config, grid, methods, overwrite=overwrite)
+    notes: list[str] = []
+    writer = ResultsWriter(out_path, config, grid, methods, overwrite=overwrite, resume=resume,
+                           shard=shard, notes=notes)
+    for n in notes:
+        warn_stream.write(f"warning: {n}\n")
+    n_target = int(writer.rows.size) * len(methods)
+    if writer.n_resumed and not quiet:
+        warn_stream.write(f"resuming {writer.journal_dir}: {writer.n_resumed} of {n_target} (method, row) "
+                          "results already committed\n")
     own_pool = pool is None
+    guard = _SignalGuard(handle_signals)
+    committed = writer.n_resumed
     try:
         units: list[WorkUnit] = []
         for m in methods:
-            units.extend(work_units(m, np.flatnonzero(~writer.done(m.name))))
+            units.extend(work_units(m, writer.todo(m.name), max_batch))
         progress = Progress(len(units), quiet=quiet)
         if own_pool:
             pool = make_pool(workers if len(units) > 1 else 1)
-        mapper = getattr(pool, "imap_unordered", None) or pool.map
-        for unit, result in mapper(_run_unit, [(config, u) for u in units]):
-            writer.commit(unit.method, unit.index, result)  # also records its warnings once
-            progress.update(1, unit.method)
-        progress.close()
+        with guard:
+            guard.check()
+            if units:
+                mapper = getattr(pool, "imap_unordered", None) or pool.map
+                for unit, result in mapper(_run_unit, [(config, u) for u in units]):
+                    with guard.defer():
+                        writer.commit(unit.method, unit.index, result)  # durable on return
+                        committed += int(unit.index.size)
+                    guard.check()
+                    progress.update(1, unit.method)
+            progress.close()
+            with guard.defer():
+                path = writer.finalize()
         for w in writer._warnings:
             warn_stream.write(f"warning: {w}\n")
-        path = writer.finalize()
+    except _Stop:
+        if own_pool and pool is not None:
+            pool.terminate()
+            pool.join()
+            pool = None
+        raise Interrupted(f"{guard.name}: stopped after committing {committed} of {n_target} (method, row) results "
+                          f"to {writer.journal_dir}; rerun with --resume to finish") from None
+    except KeyboardInterrupt:
+        if own_pool and pool is not None:
+            pool.terminate()
+            pool.join()
+            pool = None
+        raise Interrupted(f"interrupted after committing {committed} of {n_target} (method, row) results "
+                          f"to {writer.journal_dir}; rerun with --resume to finish") from None
     except BaseException:
-        writer.abandon()
+        if own_pool and pool is not None:
+            pool.terminate()
+            pool.join()
+            pool = None
+        if committed:
+            warn_stream.write(f"note: {committed} committed results kept in {writer.journal_dir}; "
+                              "fix the cause and rerun with --resume, or --overwrite to discard them\n")
+        else:
+            writer.abandon()
         raise
     finally:
         if own_pool and pool is not None:

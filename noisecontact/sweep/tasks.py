@@ -17,8 +17,11 @@ class WorkUnit:
     index: np.ndarray  # row numbers into the grid
 
 
-def work_units(method, rows_index: np.ndarray) -> list[WorkUnit]:
-    """Split the given rows (sorted) into units of method.batch_size rows."""
+def work_units(method, rows_index: np.ndarray, max_batch: int | None = None) -> list[WorkUnit]:
+    """Split the given rows (sorted) into units of method.batch_size rows (at most
+    `max_batch`: smaller units commit more often, so a kill loses less work)."""
     rows_index = np.sort(np.asarray(rows_index, dtype=np.int64))
     size = max(1, int(method.batch_size))
+    if max_batch is not None:
+        size = max(1, min(size, int(max_batch)))
     return [WorkUnit(method.name, rows_index[i:i + size]) for i in range(0, rows_index.size, size)]

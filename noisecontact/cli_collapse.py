@@ -1,0 +1,325 @@
+"""Commands `collapse`, `plot` and `landscape` (auto-registered by noisecontact.cli).
+
+Bad input raises InputError (one line, exit 2) before anything is written.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+from pathlib import Path
+
+import click
+import numpy as np
+
+from .errors import InputError
+
+FIXABLE = ("n", "sigma1", "Pc", "B", "ln_nu0")
+
+
+def _parse_fix(items, table, model) -> dict:
+    fixed = {}
+    for item in items:
+        if "=" not in item:
+            raise InputError(f"--fix {item!r}: expected NAME=VALUE with NAME one of {', '.join(FIXABLE)}")
+        name, value = (s.strip() for s in item.split("=", 1))
+        if name not in FIXABLE:
+            raise InputError(f"--fix {item!r}: unknown parameter {name!r}; allowed: {', '.join(FIXABLE)}")
+        if name in fixed:
+            raise InputError(f"--fix {name} is given twice")
+        if name == "sigma1" and model == "barrier":
+            raise InputError("--fix sigma1: the barrier model has no shift (sigma1 = 0); use --model shifted")
+        if value == "physical":
+            if name != "B":
+                raise InputError(f"--fix {name}=physical: only B has a physical value (2 U_b / (m tau_L))")
+            if table.B_physical is None:
+                raise InputError("--fix B=physical needs U_b, m and tau_L, which only HDF5 results carry; "
+                                 "give a number instead")
+            fixed["B"] = table.B_physical
+            continue
+        try:
+            v = float(value)
+        except ValueError:
+            raise InputError(f"--fix {item!r}: {value!r} is not a number") from None
+        if not math.isfinite(v):
+            raise InputError(f"--fix {item!r}: the value must be finite")
+        fixed[name] = abs(v) if name == "Pc" else v
+    return fixed
+
+
+def _fmt(v, w=12):
+    if v is None:
+        return f"{'-':>{w}}"
+    return f"{v:>{w}.6g}"
+
+
+def format_fit(fr) -> str:
+    d = fr.to_dict()
+    data = d["data"]
+    ln = data["load_name"]
+    lines = [f"collapse  {d['variant']}: {d['equation']}"]
+    src = data["source"] + (f", method {data['method']}" if data["method"] else "")
+    rng = f"|{ln}| in [{data['load_range_N'][0]:.4g}, {data['load_range_N'][1]:.4g}] N"
+    if "reduced_load_range" in data:
+        r = data["reduced_load_range"]
+        rng += f" ({ln}/{ln}c in [{r[0]:.3g}, {r[1]:.3g}])"
+    lines.append(f"data      {src}: {data['n_points']} points, {data['n_loads']} loads, {rng}, "
+                 f"1/K in [{data['inv_K_range'][0]:.4g}, {data['inv_K_range'][1]:.4g}] s^3/m^2")
+    lines.append(f"weights   {d['weights']}; 95% intervals: {d['interval']}")
+    if d["divide_by_load"]:
+        lines.append(f"divided   rate / (|{ln}| / P_ref), P_ref = {d['P_ref']:.6g} N")
+    lines.append("")
+    lines.append(f"{'parameter':<12}{'value':>14}{'stderr':>12}{'95% low':>13}{'95% high':>13}  unit")
+    for name, p in d["parameters"].items():
+        if p is None:
+            continue
+        tag = " (fixed)" if p["fixed"] else ""
+        lines.append(f"{name + tag:<12}{_fmt(p['value'], 14)}{_fmt(p['stderr'])}{_fmt(p['ci_low'], 13)}"
+                     f"{_fmt(p['ci_high'], 13)}  {p['unit']}")
+    if d["ln_nu0_per_load"]:
+        lines.append(f"ln_nu0 per load ({ln} in N):")
+        for p in d["ln_nu0_per_load"]:
+            lines.append(f"  {p['load']:<10.4g}{_fmt(p['value'], 14)}{_fmt(p['stderr'])}{_fmt(p['ci_low'], 13)}"
+                         f"{_fmt(p['ci_high'], 13)}")
+    names = d["correlation"]["names"]
+    shown = [i for i, n in enumerate(names) if not n.startswith("ln_nu0[")]
+    if len(shown) > 1:
+        lines.append("")
+        lines.append("correlation " + "".join(f"{names[i]:>9}" for i in shown))
+        M = d["correlation"]["matrix"]
+        for i in shown:
+            lines.append(f"{names[i]:<12}" + "".join(f"{M[i][j]:>9.3f}" for j in shown))
+    for name, p in (d["profiles"] or {}).items():
+        other = "Pc" if name == "n" else "n"
+        at = p[f"{other}_at"]
+        lines.append(f"profile   {name}: 95% (delta chi2 = 3.84) [{_fmt(p['ci_low'], 0)}, {_fmt(p['ci_high'], 0)}]; "
+                     f"along it {other} runs {min(at):.4g} .. {max(at):.4g}")
+    lines.append("")
+    q = f"rms {d['rms']:.4g} (ln units), N = {d['n_points']}, k = {d['n_parameters']}, dof = {d['dof']}"
+    if d["chi2"] is not None:
+        q += f", chi2/dof = {d['chi2'] / max(d['dof'], 1):.4g}"
+    q += f", AIC = {d['aic']:.6g}, BIC = {d['bic']:.6g}"
+    lines.append("quality   " + q)
+    der = d["derived"]
+    if "B_over_physical" in der:
+        lines.append(f"derived   B / (2 U_b/(m tau_L)) = {der['B_over_physical']:.5g} (physical B = "
+                     f"{der['B_physical']:.6g} m^2/s^3); U_b from B = {der['U_b_fit_J']:.5g} J")
+    for note in data["notes"]:
+        lines.append(f"note      {note}")
+    for w in d["warnings"]:
+        lines.append(f"warning   {w}")
+    return "\n".join(lines)
+
+
+def format_compare(rows) -> str:
+    out = [f"{'rank':<5}{'variant':<24}{'n':>9}{'Pc':>12}{'sigma1':>10}{'B':>11}{'rms':>9}{'AIC':>11}"
+           f"{'dAIC':>9}{'dBIC':>9}{'weight':>8}"]
+    for r in rows:
+        spec = r["spec"]
+        tag = spec.label + ("" if "n" not in spec.fixed else f" n={spec.fixed['n']:g}")
+        if r["fit"] is None:
+            out.append(f"{'-':<5}{tag:<24}  not fitted: {r['error']}")
+            continue
+        fr = r["fit"]
+        v = fr.values
+        out.append(f"{r['rank']:<5}{tag:<24}{v['n']:>9.4g}{v['Pc'] * fr.load_sign:>12.4g}{v['sigma1']:>10.4g}"
+                   f"{v['B']:>11.4g}{fr.rms:>9.3g}{fr.aic:>11.5g}{r['delta_aic']:>9.3g}{r['delta_bic']:>9.3g}"
+                   f"{r['akaike_weight']:>8.3f}")
+    out.append("ranked by AIC; dAIC/dBIC from the best; weight = Akaike weight. Same points and weights in every row.")
+    return "\n".join(out)
+
+
+def save_fit(path, fr, method) -> str:
+    """Write the fit under /collapse/<variant>/<method> (input data untouched)."""
+    import h5py
+
+    from . import __version__
+    from .store import open_results_file
+
+    try:
+        h5 = open_results_file(path, "a")
+    except InputError:
+        raise
+    except OSError as exc:  # pragma: no cover - permission problems
+        raise InputError(f"{path}: cannot open for writing: {exc}") from None
+    key = f"collapse/{fr.spec.label}/{method}"
+    try:
+        if key in h5:
+            del h5[key]
+        g = h5.require_group(key)
+        d = fr.to_dict()
+        g.attrs["json"] = json.dumps(d)
+        g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        g.attrs["noisecontact_version"] = __version__
+        g.attrs["model"] = fr.spec.model
+        g.attrs["prefactor"] = fr.spec.prefactor
+        g.attrs["divide_by_load"] = fr.spec.divide_by_load
+        for name, p in d["parameters"].items():
+            if p is None:
+                continue
+            g.attrs[name] = np.nan if p["value"] is None else p["value"]
+            g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
+            g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
+                                              np.nan if p["ci_high"] is None else p["ci_high"]])
+            g.attrs[f"{name}_fixed"] = p["fixed"]
+        for k in ("rms", "aic", "bic", "n_points"):
+            g.attrs[k] = d[k]
+        if d["ln_nu0_per_load"]:
+            g.create_dataset("ln_nu0_per_load", data=np.array([[p["load"], p["value"], p["stderr"] or np.nan]
+                                                               for p in d["ln_nu0_per_load"]]))
+        h5.flush()
+    finally:
+        h5.close()
+    _ = h5py  # imported for its side effect of being available
+    return "/" + key
+
+
+def _check_png_arg(path):
+    if path is None:
+        return None
+    from .plotting import _check_png
+
+    return _check_png(path)
+
+
+@click.command()
+@click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=True))
+@click.option("--method", default=None, help="Method of an HDF5 file (default: its only method).")
+@click.option("--model", type=click.Choice(["barrier", "shifted"]), default="barrier", show_default=True,
+              help="barrier: eq. 7; shifted: fig. 5b / second eq. 15 (with sigma1).")
+@click.option("--prefactor", type=click.Choice(["shared", "per-load"]), default="shared", show_default=True,
+              help="One ln nu0 for all loads, or one per load.")
+@click.option("--divide-by-load", is_flag=True, help="Fit ln(rate / load) (fig. 5a, curve II).")
+@click.option("--fix", "fix", multiple=True, metavar="NAME=VALUE",
+              help="Hold a parameter fixed (n, sigma1, Pc, B, ln_nu0); B=physical uses 2 U_b/(m tau_L). Repeatable.")
+@click.option("--free", "free", multiple=True, metavar="Pc",
+              help="Fit Pc although the HDF5 file gives the geometry's value.")
+@click.option("--compare", is_flag=True, help="Fit the standard variants and rank them by AIC.")
+@click.option("--bootstrap", type=int, default=500, show_default=True,
+              help="Bootstrap resamples for the 95% intervals (0: covariance-based intervals).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Bootstrap seed.")
+@click.option("--profile-points", type=click.IntRange(min=5, max=401), default=21, show_default=True,
+              help="Points of the n and Pc profiles.")
+@click.option("--unweighted", is_flag=True, help="Ignore rate_stderr (equal weights).")
+@click.option("--load-range", nargs=2, type=float, default=None, metavar="LO HI",
+              help="Use only loads with LO <= |load| <= HI (N).")
+@click.option("--inv-k-range", nargs=2, type=float, default=None, metavar="LO HI",
+              help="Use only points with LO <= 1/K <= HI (s^3/m^2).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
+              help="Write the collapse and Arrhenius plots to this PNG.")
+@click.option("--save", is_flag=True, help="Also write the fit into the HDF5 file under /collapse/<variant>/<method>.")
+@click.option("--load-col", default=None, help="CSV: name of the load column (default 'load').")
+@click.option("--noise-col", default=None, help="CSV: name of the noise column (default 'K' or 'inv_K').")
+@click.option("--noise-kind", type=click.Choice(["K", "inv_K"]), default=None,
+              help="CSV: what --noise-col holds (default: inv_K if its name starts with 'inv', else K).")
+@click.option("--rate-col", default=None, help="CSV: name of the rate column (default 'rate').")
+@click.option("--stderr-col", default=None, help="CSV: name of the rate's standard-error column (default 'rate_stderr').")
+def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, compare, bootstrap, seed,
+             profile_points, unweighted, load_range, inv_k_range, as_json, plot_path, save, load_col, noise_col,
+             noise_kind, rate_col, stderr_col):
+    """Fit the collapse law to a table of rates (HDF5 results or CSV) with error bars."""
+    from .collapse import data as cdata
+    from .collapse.fit import compare as run_compare
+    from .collapse.fit import fit, standard_variants
+    from .collapse.models import ModelSpec
+
+    if bootstrap < 0:
+        raise InputError(f"--bootstrap {bootstrap}: must be >= 0")
+    plot_path = _check_png_arg(plot_path)
+    table = cdata.load_table(input_path, method=method, unweighted=unweighted, load_col=load_col,
+                             noise_col=noise_col, noise_kind=noise_kind, rate_col=rate_col, stderr_col=stderr_col)
+    if save and table.kind != "hdf5":
+        raise InputError("--save writes into an HDF5 results file; the input is a CSV table")
+    if load_range or inv_k_range:
+        table = table.select(load_range, inv_k_range)
+    fixed = _parse_fix(fix, table, model)
+    for name in free:
+        if name != "Pc":
+            raise InputError(f"--free {name}: only Pc is fixed by default (to the geometry's value); "
+                             "other parameters are free unless --fix is given")
+        if "Pc" in fixed:
+            raise InputError("--free Pc and --fix Pc contradict each other")
+    if table.kind == "hdf5" and "Pc" not in fixed and "Pc" not in free and table.Pc_known:
+        fixed["Pc"] = table.Pc_known
+    if compare:
+        specs = standard_variants(prefactor, fixed)
+        rows = run_compare(table, specs, bootstrap=0, seed=seed)
+        ok = [r for r in rows if r["fit"] is not None]
+        if not ok:
+            raise InputError(f"no variant could be fitted: {rows[0]['error']}")
+        best = ok[0]["fit"]
+        if as_json:
+            click.echo(json.dumps({"compare": [
+                {"rank": r.get("rank"), "variant": r["spec"].label, "fixed": {k: float(v) for k, v in r["spec"].fixed.items()},
+                 "fit": None if r["fit"] is None else r["fit"].to_dict(), "error": r["error"],
+                 "delta_aic": r.get("delta_aic"), "delta_bic": r.get("delta_bic"),
+                 "akaike_weight": r.get("akaike_weight")} for r in rows]}))
+        else:
+            click.echo(format_compare(rows))
+        fits = [r["fit"] for r in ok]
+    else:
+        spec = ModelSpec(model, prefactor, divide_by_load, fixed)
+        best = fit(table, spec, bootstrap=bootstrap, seed=seed, profile_points=profile_points)
+        if as_json:
+            click.echo(json.dumps(best.to_dict()))
+        else:
+            click.echo(format_fit(best))
+        fits = [best]
+    if plot_path is not None:
+        from .plotting import plot_fit
+
+        plot_fit(best, table, plot_path)
+        click.echo(f"wrote {plot_path}", err=True)
+    if save:
+        for fr in fits:
+            key = save_fit(input_path, fr, table.method)
+            click.echo(f"saved {input_path}:{key}", err=True)
+
+
+@click.command()
+@click.argument("results_path", metavar="RESULTS", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=".", show_default=True,
+              help="Directory for the PNG (created if missing).")
+@click.option("--method", "methods", multiple=True, help="Plot only these methods (repeatable).")
+def plot(results_path, out_dir, methods):
+    """Arrhenius plots of every method of a results file, side by side."""
+    from .plotting import plot_methods
+    from .store import read_results
+
+    res = read_results(results_path)
+    for m in methods:
+        res.table(m)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    path = plot_methods(res, out / f"{Path(results_path).stem}_arrhenius.png", methods=list(methods) or None)
+    click.echo(f"wrote {path}")
+
+
+@click.command()
+@click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
+@click.option("--out", "out_path", type=click.Path(dir_okay=False), default=None,
+              help="PNG file (default: <config name>_landscape.png).")
+@click.option("--loads", default=None, metavar="S1,S2,...",
+              help="Reduced loads P/Pc in [0, 1] (default 0,0.2,0.4,0.6,0.8,1).")
+def landscape(config_path, out_path, loads):
+    """Plot U(a) at several loads (fig. 1b) for the contact of CONFIG."""
+    from .config import load_config
+    from .plotting import _check_png, plot_landscape
+
+    out = _check_png(out_path or f"{Path(config_path).stem}_landscape.png")
+    s = None
+    if loads is not None:
+        try:
+            s = [float(v) for v in loads.split(",") if v.strip()]
+        except ValueError:
+            raise InputError(f"--loads {loads!r}: expected comma-separated numbers in [0, 1]") from None
+        if not s or any(not (0 <= v <= 1) for v in s):
+            raise InputError(f"--loads {loads!r}: reduced loads P/Pc must lie in [0, 1]")
+    config = load_config(config_path)
+    if not hasattr(config.setup, "landscape"):
+        raise InputError(f"{config_path}: system '{config.system}' has no contact landscape to plot")
+    path = plot_landscape(config.setup, out, s)
+    click.echo(f"wrote {path}")

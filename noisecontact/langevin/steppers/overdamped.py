@@ -1,0 +1,203 @@
+"""Overdamped first-passage kernel (additive noise), lane-parallel, one batch per call.
+
+Models (all dimensionless, Landscape units; see docs/sections/langevin.md):
+
+* model 0, `overdamped` (the a-coordinate Smoluchowski dynamics behind eq. 2):
+      dx = -u'(x) dt + sqrt(2/beta) dW,     time unit tau0 = gamma a0^2 / U_b.
+* model 1, `contact_overdamped` (eq. A4 without inertia, friction zeta(a) = m a / c_f,
+  Stratonovich), written in y = x^2/2 where the noise is additive (NOTES.md):
+      dy = [-u'(x) + ito / (beta x^2)] dt + sqrt(2/beta_c) dW,   x = sqrt(2 y),
+  time unit tau_c = (m a0 / c_f) a0^2 / U_b; ito = 1 adds the Ito-reading drift
+  (the x-space Ito SDE dx = -u'/x dt + sigma/x dW), ito = 0 is the Stratonovich default.
+
+Scheme: scheme 0 Euler-Maruyama, scheme 1 stochastic Heun (predictor-corrector with the
+same Gaussian: weak order 2 for additive noise, Kloeden & Platen sec. 15.1).
+
+Step guard: the drift increment is divided by 1 + max(0, dt k(q) - theta), k the local
+curvature of the potential (u'' or u''/x in y).  It is exactly 1 wherever dt k < theta
+(everywhere a walker normally goes: dt k ~ 0.01-0.03 there), and turns the step into
+a linearly implicit (Rosenbrock) one on the stiff a^5 wall under strong noise, where an
+explicit step would overshoot and blow up.
+
+Discrete monitoring: with `bridge`, a walker that stays above b over a step is killed
+with the Brownian-bridge crossing probability exp(-(q_n - b)(q_{n+1} - b) / (D dt)),
+D = 1/beta (exact for Brownian motion with constant drift across the step).  Crossings
+are dated at the middle of the step.
+
+Walkers start at q0 (the well, x2), are absorbed at b, reflected at q_wall (the flat
+punch; inf otherwise) and right-censored after n_max steps.  Lanes refill with new
+trajectories until n_traj have been started; every started trajectory is finished.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..rng import FI, KI, WI, _normal_finish, next_double  # noqa: F401
+
+_FM = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf walls must compare
+QMAX = 23.0  # bridge kill probabilities below e^-23 (1e-10) are not drawn
+_MASK52 = np.uint64(0x000FFFFFFFFFFFFF)
+
+
+def _make_step(model: int, scheme: int):
+    """A jitted step q -> q' specialised (at compile time) to one model and scheme."""
+
+    @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+    def drift_curv(q, c5, c3, c2, c1, cm, ito_beta, qmin):
+        q = max(q, qmin)
+        x = q if model == 0 else math.sqrt(2.0 * q)
+        ix = 1.0 / x
+        ix2 = ix * ix
+        x2 = x * x
+        du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
+        d2u = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
+        if model == 0:
+            return -du, d2u
+        return -du + ito_beta * ix2, d2u * ix + 2.0 * ito_beta * ix2 * ix2
+
+    @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+    def step(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta, qw):
+        f, k = drift_curv(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+        g = 1.0 / (1.0 + max(0.0, dt * k - theta))
+        noise = sig * z
+        qn = q + g * f * dt + noise
+        if scheme == 1:
+            f2, k2 = drift_curv(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
+            g2 = 1.0 / (1.0 + max(0.0, dt * k2 - theta))
+            qn = q + 0.5 * (g * f + g2 * f2) * dt + noise
+        if qn > qw:
+            qn = 2.0 * qw - qn
+        return qn
+
+    return step
+
+
+#: (model, scheme) -> step function; model 0 = x (overdamped), 1 = y (contact_overdamped);
+#: scheme 0 = Euler-Maruyama, 1 = Heun
+STEPS = {(m, s): _make_step(m, s) for m in (0, 1) for s in (0, 1)}
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+def run_batch(step, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
+              out_t, out_cens):
+    """Run n_traj trajectories to absorption or censoring; return trajectory-steps done.
+
+    state: (4, L) lane generators (advanced in place).  out_t[i] (time units of the
+    model) and out_cens[i] (1 if censored at n_max steps) for trajectory i.
+    """
+    L = state.shape[1]
+    c5, c3, c2, c1, cm = c[0], c[1], c[2], c[3], c[4]
+    ito_beta = ito / beta
+    qmin = 0.5 * b
+    sig = math.sqrt(2.0 * dt / beta)
+    inv_ddt = beta / dt
+    q = np.full(L, q0)
+    qo = np.empty(L)
+    age = np.zeros(L, dtype=np.int64)
+    traj = np.full(L, -1, dtype=np.int64)
+    raw = np.empty(L, dtype=np.uint64)
+    flag = np.zeros(L, dtype=np.uint8)
+    started = 0
+    for l in range(L):
+        if started < n_traj:
+            traj[l] = started
+            started += 1
+    active = started
+    Le = L  # lanes [0, Le) are swept; compaction keeps the live ones in front
+    never = np.int64(1) << np.int64(62)
+    for l in range(L):
+        if traj[l] < 0:
+            age[l] = -never
+    steps = 0
+    while active > 0:
+        nflag = 0
+        for l in range(Le):  # the vectorised sweep: RNG + step + flags
+            s0 = state[0, l]
+            s1 = state[1, l]
+            s2 = state[2, l]
+            s3 = state[3, l]
+            r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
+            t = s1 << np.uint64(17)
+            s2 ^= s0
+            s3 ^= s1
+            s1 ^= s2
+            s0 ^= s3
+            s2 ^= t
+            s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
+            state[0, l] = s0
+            state[1, l] = s1
+            state[2, l] = s2
+            state[3, l] = s3
+            idx = np.int64(r & np.uint64(0xFF))
+            rr = r >> np.uint64(8)
+            rabs = (rr >> np.uint64(1)) & _MASK52
+            z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
+            raw[l] = r
+            x = q[l]
+            qo[l] = x
+            xn = step(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta, qw)
+            a = age[l] + 1
+            age[l] = a
+            qq = (x - b) * (xn - b) * inv_ddt
+            fl = (rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX))
+            flag[l] = fl
+            nflag += fl
+            q[l] = xn
+        steps += active
+        if nflag == 0:
+            continue
+        for l in range(Le):  # rare: exact Gaussian tails, absorption, refill
+            if flag[l] == 0:
+                continue
+            if traj[l] < 0:  # idle lane: keep it harmless
+                q[l] = q0
+                age[l] = -never
+                continue
+            r = raw[l]
+            idx = np.int64(r & np.uint64(0xFF))
+            if ((r >> np.uint64(9)) & _MASK52) >= KI[idx]:
+                z = _normal_finish(state, l, r)
+                q[l] = step(qo[l], z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta, qw)
+            xn = q[l]
+            hit = xn <= b
+            if not hit and bridge:
+                qq = (qo[l] - b) * (xn - b) * inv_ddt
+                if qq < QMAX:
+                    hit = next_double(state, l) < math.exp(-qq)
+            done = hit or age[l] >= n_max
+            if done:
+                i = traj[l]
+                if hit:
+                    out_t[i] = (age[l] - 0.5) * dt
+                    out_cens[i] = 0
+                else:
+                    out_t[i] = age[l] * dt
+                    out_cens[i] = 1
+                q[l] = q0
+                if started < n_traj:
+                    traj[l] = started
+                    started += 1
+                    age[l] = 0
+                else:
+                    traj[l] = -1
+                    age[l] = -never
+                    active -= 1
+        # compaction: when at most half the swept lanes live, move them to the front
+        if active > 0 and active * 2 <= Le and Le > 8:
+            j = 0
+            for l in range(Le):
+                if traj[l] >= 0:
+                    if j != l:
+                        for w in range(4):
+                            tmp = state[w, j]
+                            state[w, j] = state[w, l]
+                            state[w, l] = tmp
+                        q[j], q[l] = q[l], q[j]
+                        age[j], age[l] = age[l], age[j]
+                        traj[j], traj[l] = traj[l], traj[j]
+                    j += 1
+            Le = max(j, 8)
+    return steps

@@ -1,0 +1,207 @@
+"""Figures from results and collapse fits (matplotlib, Agg backend: headless).
+
+* `plot_fit`       the collapse (ln rate against the fitted abscissa, one colour per load,
+                   the master line, residual panel) beside the Arrhenius plot (ln rate
+                   against 1/K per load with the fitted lines): figs. 2, 3d, 5, 6 of the paper;
+                   with a third panel for the profiles of n and Pc when they were computed.
+* `plot_methods`   Arrhenius plots of every method of a results file side by side, with
+                   ln(rate / reference rate) below when there are several methods.
+* `plot_landscape` U(a) at several loads (fig. 1b).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .errors import InputError  # noqa: E402
+
+
+def _check_png(path) -> Path:
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise InputError(f"{path}: plots are written as PNG; give a file name ending in .png")
+    if path.parent and not path.parent.exists():
+        raise InputError(f"{path.parent}: no such directory for the plot")
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory; give a file name ending in .png")
+    return path
+
+
+def _colors(n):
+    cmap = plt.get_cmap("viridis")
+    return [cmap(v) for v in (np.linspace(0.0, 0.9, n) if n > 1 else [0.3])]
+
+
+def _save(fig, path):
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_fit(fr, table, path, title: str | None = None) -> Path:
+    """Arrhenius plot + collapse + residuals (+ profiles) of one collapse fit."""
+    from .collapse.fit import prepare, model_values
+
+    path = _check_png(path)
+    prob = prepare(table, fr.spec)
+    v = fr.values
+    L = np.atleast_1d(v["ln_nu0"])
+    pred = model_values(prob, v, L)
+    Lp = L[prob.group] if prob.per_load else np.full(prob.y.size, L[0])
+    X = (v["sigma1"] + prob.inv_K) * (1.0 - prob.P / v["Pc"]) ** v["n"]
+    has_prof = bool(fr.profiles)
+    ncol = 3 if has_prof else 2
+    fig = plt.figure(figsize=(5.0 * ncol, 5.6), layout="constrained")
+    gs = fig.add_gridspec(2, ncol, height_ratios=(3, 1))
+    ax_a = fig.add_subplot(gs[:, 0])
+    ax_c = fig.add_subplot(gs[0, 1])
+    ax_r = fig.add_subplot(gs[1, 1], sharex=ax_c)
+    cols = _colors(prob.n_groups)
+    ylab = "ln(rate P_ref/P)" if fr.spec.divide_by_load else "ln rate"
+    ln = table.load_name
+    err = prob.sigma if prob.weighted else None
+    for g in range(prob.n_groups):
+        m = prob.group == g
+        o = np.argsort(prob.inv_K[m])
+        lab = f"{ln} = {prob.loads[g] * table.load_sign:.3g} N"
+        if err is not None:
+            ax_a.errorbar(prob.inv_K[m][o], prob.y[m][o], yerr=err[m][o], fmt="o", ms=3.5, color=cols[g], label=lab)
+        else:
+            ax_a.plot(prob.inv_K[m][o], prob.y[m][o], "o", ms=3.5, color=cols[g], label=lab)
+        xs = np.linspace(0.0 if v["sigma1"] > 0 else prob.inv_K[m].min(), prob.inv_K[m].max(), 50)
+        Lg = L[g] if prob.per_load else L[0]
+        ax_a.plot(xs, Lg - v["B"] * (v["sigma1"] + xs) * (1 - prob.loads[g] / v["Pc"]) ** v["n"], "-",
+                  color=cols[g], lw=1)
+        ax_c.plot(X[m], prob.y[m] - Lp[m], "o", ms=3.5, color=cols[g])
+        ax_r.plot(X[m], prob.y[m] - pred[m], "o", ms=3, color=cols[g])
+    ax_a.set_xlabel("1/K (s$^3$/m$^2$)")
+    ax_a.set_ylabel(ylab)
+    ax_a.set_title("Arrhenius plot, fitted lines")
+    ax_a.legend(fontsize=7, loc="best")
+    xx = np.linspace(0, X.max() * 1.02, 50)
+    ax_c.plot(xx, -v["B"] * xx, "k-", lw=1.2, label=f"slope -B = {-v['B']:.4g}")
+    ax_c.set_ylabel(f"{ylab} - ln nu0" + ("(P)" if prob.per_load else ""))
+    sig = "" if fr.spec.model == "barrier" else f"($\\sigma_1$ = {v['sigma1']:.3g} + 1/K)"
+    ax_c.set_title(f"collapse: {fr.spec.label}, n = {v['n']:.4g}")
+    ax_c.legend(fontsize=8)
+    ax_r.axhline(0, color="k", lw=0.8)
+    ax_r.set_xlabel(f"{sig or '(1/K)'} (1 - {ln}/{ln}c)$^n$  (s$^3$/m$^2$)")
+    ax_r.set_ylabel("residual")
+    plt.setp(ax_c.get_xticklabels(), visible=False)
+    if has_prof:
+        ax_p = fig.add_subplot(gs[:, 2])
+        for name, style in (("n", "C0"), ("Pc", "C3")):
+            p = fr.profiles.get(name)
+            if not p:
+                continue
+            vals = np.asarray(p["values"])
+            x = (vals - vals.mean()) / (np.ptp(vals) or 1.0)
+            ax_p.plot(x, p["delta_chi2"], "o-", color=style, ms=3,
+                      label=f"{name}: {vals.min():.4g} .. {vals.max():.4g}")
+        ax_p.axhline(3.84, color="k", ls="--", lw=0.8, label="95% level (3.84)")
+        ax_p.set_xlabel("profiled value (scaled to its grid)")
+        ax_p.set_ylabel("$\\Delta\\chi^2$")
+        ax_p.set_title("profiles (others refitted)")
+        ax_p.legend(fontsize=7)
+    fig.suptitle(title or f"{table.source}" + (f" [{table.method}]" if table.method else ""), fontsize=10)
+    return _save(fig, path)
+
+
+def plot_methods(results, path, methods=None) -> Path:
+    """Arrhenius plots of every method side by side (+ ln ratios to a reference)."""
+    path = _check_png(path)
+    methods = list(methods or results.methods)
+    if not methods:
+        raise InputError(f"{results.path}: no methods to plot")
+    ref = "mfpt" if "mfpt" in methods else methods[0]
+    nrow = 2 if len(methods) > 1 else 1
+    fig, axes = plt.subplots(nrow, len(methods), figsize=(4.6 * len(methods), 4.2 * nrow), squeeze=False,
+                             sharey="row", layout="constrained")
+    rt = results.table(ref)
+    load_name = "F" if "F" in rt else "P"
+    for j, m in enumerate(methods):
+        t = results.table(m)
+        if "log_rate" not in t or "K" not in t or load_name not in t:
+            raise InputError(f"{results.path}: method '{m}' has no log_rate/K/{load_name} columns to plot")
+        P, K, lr = t[load_name], t["K"], t["log_rate"]
+        done = t.get("done", np.ones_like(P)).astype(bool) & np.isfinite(lr)
+        loads = np.unique(P[done])
+        cols = _colors(loads.size)
+        ax = axes[0, j]
+        se = t.get("rate_stderr")
+        for c, p in zip(cols, loads):
+            sel = done & (P == p)
+            o = np.argsort(1 / K[sel])
+            x, y = (1 / K[sel])[o], lr[sel][o]
+            if se is not None and np.any(np.isfinite(se[sel])):
+                with np.errstate(all="ignore"):
+                    e = np.exp(np.log(se[sel][o]) - y)
+                ax.errorbar(x, y, yerr=np.where(np.isfinite(e), e, 0), fmt="o-", ms=3, lw=0.8, color=c,
+                            label=f"{load_name} = {p:.3g} N")
+            else:
+                ax.plot(x, y, "o-", ms=3, lw=0.8, color=c, label=f"{load_name} = {p:.3g} N")
+        ax.set_title(m)
+        ax.set_xlabel("1/K (s$^3$/m$^2$)")
+        if j == 0:
+            ax.set_ylabel("ln(rate / s$^{-1}$)")
+            ax.legend(fontsize=7)
+        if nrow == 2:
+            axr = axes[1, j]
+            rdone = rt.get("done", np.ones_like(rt["K"])).astype(bool)
+            ok = done & rdone & np.isfinite(rt["log_rate"])
+            for c, p in zip(cols, loads):
+                sel = ok & (P == p)
+                o = np.argsort(1 / K[sel])
+                axr.plot((1 / K[sel])[o], (lr[sel] - rt["log_rate"][sel])[o], "o-", ms=3, lw=0.8, color=c)
+            axr.axhline(0, color="k", lw=0.8)
+            axr.set_xlabel("1/K (s$^3$/m$^2$)")
+            if j == 0:
+                axr.set_ylabel(f"ln(rate / rate$_{{{ref}}}$)")
+    fig.suptitle(f"{results.path.name}: Arrhenius plots by method", fontsize=10)
+    return _save(fig, path)
+
+
+def plot_landscape(setup, path, reduced_loads=None) -> Path:
+    """U(a) at several loads (fig. 1b) from `setup.landscape.energy(a, P)`."""
+    path = _check_png(path)
+    ls = setup.landscape
+    s_all = np.asarray(reduced_loads if reduced_loads is not None else (0.0, 0.2, 0.4, 0.6, 0.8, 1.0), dtype=float)
+    if np.any((s_all < 0) | (s_all > 1)):
+        raise InputError("landscape loads: reduced loads P/Pc must lie in [0, 1]")
+    a0 = ls.length_scale
+    x_hi = ls.x_wall if math.isfinite(ls.x_wall) else 1.6
+    x = np.linspace(0.02, x_hi, 600)
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
+    cols = _colors(s_all.size)
+    lows, highs = [], []
+    for c, s in zip(cols, s_all):
+        P = s * ls.critical_load
+        U = ls.energy(x * a0, np.full_like(x, P))
+        ax.plot(x * a0 * 1e6, U * 1e12, color=c, label=f"P = {P * 1e6:.3g} uN (P/Pc = {s:.2g})")
+        if 0 < s < 1:
+            eq = ls.equilibria(np.array([s]))
+            for xi, mk in ((eq.x1[0], "^"), (eq.x2[0], "v")):
+                Ui = float(ls.energy(np.array([xi * a0]), np.array([P]))[0])
+                ax.plot(xi * a0 * 1e6, Ui * 1e12, mk, color=c, ms=6)
+                (highs if mk == "^" else lows).append(Ui)
+        else:
+            lows.append(float(np.min(U[x > 0.3])))
+            highs.append(float(np.max(U[x > 0.3])))
+    lo, hi = min(lows), max(highs)
+    pad = 0.25 * (hi - lo if hi > lo else abs(lo) or 1e-12)
+    ax.set_ylim((lo - pad) * 1e12, (hi + pad) * 1e12)
+    ax.set_xlim(0, x_hi * a0 * 1e6)
+    if math.isfinite(ls.x_wall):
+        ax.axvline(ls.x_wall * a0 * 1e6, color="k", lw=1.5, ls="-")
+    ax.set_xlabel("contact radius a (um)")
+    ax.set_ylabel("U (pJ)")
+    ax.set_title(f"{ls.geometry}: Pc = {ls.critical_load * 1e6:.4g} uN, U_b = {ls.energy_scale * 1e12:.4g} pJ"
+                 "  (^ barrier top, v well)", fontsize=9)
+    ax.legend(fontsize=7)
+    return _save(fig, path)

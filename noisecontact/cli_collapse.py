@@ -122,10 +122,15 @@ def format_compare(rows) -> str:
             continue
         fr = r["fit"]
         v = fr.values
+        tag += " *" if fr.warnings else ""
         out.append(f"{r['rank']:<5}{tag:<24}{v['n']:>9.4g}{v['Pc'] * fr.load_sign:>12.4g}{v['sigma1']:>10.4g}"
                    f"{v['B']:>11.4g}{fr.rms:>9.3g}{fr.aic:>11.5g}{r['delta_aic']:>9.3g}{r['delta_bic']:>9.3g}"
                    f"{r['akaike_weight']:>8.3f}")
     out.append("ranked by AIC; dAIC/dBIC from the best; weight = Akaike weight. Same points and weights in every row.")
+    flagged = [r for r in rows if r["fit"] is not None and r["fit"].warnings]
+    for r in flagged:
+        for w in r["fit"].warnings:
+            out.append(f"* {r['spec'].label}{'' if 'n' not in r['spec'].fixed else ' n=%g' % r['spec'].fixed['n']}: {w}")
     return "\n".join(out)
 
 

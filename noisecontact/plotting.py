@@ -175,27 +175,26 @@ def plot_landscape(setup, path, reduced_loads=None) -> Path:
     if np.any((s_all < 0) | (s_all > 1)):
         raise InputError("landscape loads: reduced loads P/Pc must lie in [0, 1]")
     a0 = ls.length_scale
-    x_hi = ls.x_wall if math.isfinite(ls.x_wall) else 1.6
+    x_hi = ls.x_wall if math.isfinite(ls.x_wall) else 1.4
     x = np.linspace(0.02, x_hi, 600)
     fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
     cols = _colors(s_all.size)
-    lows, highs = [], []
+    tops = []
     for c, s in zip(cols, s_all):
         P = s * ls.critical_load
         U = ls.energy(x * a0, np.full_like(x, P))
-        ax.plot(x * a0 * 1e6, U * 1e12, color=c, label=f"P = {P * 1e6:.3g} uN (P/Pc = {s:.2g})")
+        ax.plot(x * a0 * 1e6, U * 1e12, color=c, label=f"P = {abs(P) * 1e6:.3g} uN tensile (P/Pc = {s:.2g})")
         if 0 < s < 1:
             eq = ls.equilibria(np.array([s]))
             for xi, mk in ((eq.x1[0], "^"), (eq.x2[0], "v")):
                 Ui = float(ls.energy(np.array([xi * a0]), np.array([P]))[0])
                 ax.plot(xi * a0 * 1e6, Ui * 1e12, mk, color=c, ms=6)
-                (highs if mk == "^" else lows).append(Ui)
-        else:
-            lows.append(float(np.min(U[x > 0.3])))
-            highs.append(float(np.max(U[x > 0.3])))
-    lo, hi = min(lows), max(highs)
-    pad = 0.25 * (hi - lo if hi > lo else abs(lo) or 1e-12)
-    ax.set_ylim((lo - pad) * 1e12, (hi + pad) * 1e12)
+                if mk == "^":
+                    tops.append(Ui)
+    Ub = ls.energy_scale
+    lo = -1.25 * Ub
+    hi = (max(tops) if tops else 0.0) + 0.6 * Ub
+    ax.set_ylim(lo * 1e12, hi * 1e12)
     ax.set_xlim(0, x_hi * a0 * 1e6)
     if math.isfinite(ls.x_wall):
         ax.axvline(ls.x_wall * a0 * 1e6, color="k", lw=1.5, ls="-")

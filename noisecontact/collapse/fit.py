@@ -606,6 +606,9 @@ def fit(table: RateTable, spec: ModelSpec, *, bootstrap: int = 500, seed: int = 
                             "their errors; the standard errors assume it does and are too small")
     if "Pc" in prob.free and values["Pc"] / prob.Pmax - 1 < 1e-6:
         warnings.append("Pc ran onto its bound (just above the largest load): the data do not locate Pc")
+    if "sigma1" in prob.free and values["sigma1"] + float(np.min(prob.inv_K)) < 1e-6 * prob.S:
+        warnings.append("sigma1 ran onto its bound -min(1/K) (the shifted barrier would vanish at the "
+                        "noisiest point): the shift is not supported by these data")
     if "n" in prob.free and (values["n"] <= N_BOUNDS[0] * 1.001 or values["n"] >= N_BOUNDS[1] * 0.999):
         warnings.append(f"n ran onto its bound {N_BOUNDS}")
 

@@ -27,11 +27,24 @@ from .tasks import WorkUnit, work_units
 STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGINT", "SIGUSR1") if hasattr(signal, n))
 
 
+_GRID_CACHE: dict = {}
+
+
+def _grid_of(config):
+    """The config's grid, computed once per process (work units only index into it)."""
+    key = config.sha256 or id(config)
+    grid = _GRID_CACHE.get(key)
+    if grid is None:
+        _GRID_CACHE.clear()
+        grid = _GRID_CACHE[key] = config.grid()
+    return grid
+
+
 def _run_unit(args):
     """Worker side: compute one work unit.  Pure: (config, unit) -> result."""
     config, unit = args
     method = get_method(unit.method)
-    rows = config.grid().take(unit.index)
+    rows = _grid_of(config).take(unit.index)
     result = method.run(config, rows)
     return unit, result
 

@@ -167,3 +167,39 @@ def test_absorb_at_barrier_top_halves_the_time_at_high_barrier():
     gap = gap.reshape(2, 3)  # two loads x three barriers
     assert np.all(gap > 0)
     np.testing.assert_allclose(gap[:, 1:] / gap[:, :-1], 0.5, rtol=0.2)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from noisecontact.methods import TaskRows  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(R=st.floats(1e-8, 1e-2), E=st.floats(1e3, 1e10), W=st.floats(1e-4, 1.0),
+       s=st.floats(1e-6, 1 - 1e-6), bkt=st.floats(0.5, 200.0), geometry=st.sampled_from(["sphere", "flat", "cone"]),
+       absorb=st.floats(0.05, 1.0))
+def test_property_rates_finite_and_ordered(R, E, W, s, bkt, geometry, absorb):
+    """Across decades of parameters: finite log-rates and columns, barrier >= 0, and at
+    high barrier Kramers within the absorbing-point factor of the exact rate."""
+    extra = {"sphere": f"R: {R!r}", "flat": f"punch_radius: {R!r}", "cone": "beta_deg: 20.0"}[geometry]
+    text = f"""
+contact: {{geometry: {geometry}, E_star: {E!r}, W: {W!r}, {extra}}}
+particle: {{m: 1.0e-9, tau_L: 1.0e-3}}
+sweep: {{load: {{reduced: [{s!r}]}}, noise: {{barrier_over_kT: [{bkt!r}]}}}}
+method: [kramers, mfpt]
+absorb_at: {absorb!r}
+"""
+    cfg = parse_config(text)
+    rows = cfg.grid()
+    out = {}
+    for name in ("kramers", "kramers_moderate", "mfpt"):
+        cols = get_method(name).run(cfg, rows).columns
+        for key in ("log_rate", "barrier", "kT_eff", "damping_ratio"):
+            assert np.all(np.isfinite(cols[key])), (name, key)
+        out[name] = cols["log_rate"][0]
+        assert cols["barrier"][0] >= 0
+    if bkt > 50:
+        # Kramers is the high-barrier limit of the exact rate; absorbing at the top at most
+        # doubles the rate (NOTES.md), with corrections O(sqrt(kT/barrier)) < 0.15 here
+        assert abs(out["kramers"] - out["mfpt"]) < math.log(2) + 0.15

@@ -92,8 +92,16 @@ def format_fit(fr) -> str:
     for name, p in (d["profiles"] or {}).items():
         other = "Pc" if name == "n" else "n"
         at = p[f"{other}_at"]
-        lines.append(f"profile   {name}: 95% (delta chi2 = 3.84) [{_fmt(p['ci_low'], 0)}, {_fmt(p['ci_high'], 0)}]; "
-                     f"along it {other} runs {min(at):.4g} .. {max(at):.4g}")
+        if p.get("held_fixed"):
+            vals = p["values"]
+            lines.append(f"profile   Pc held fixed; refitting at Pc = {vals[0]:.4g} .. {vals[-1]:.4g} N gives "
+                         f"n = {at[0]:.4g} .. {at[-1]:.4g} (delta chi2 {min(p['delta_chi2']):.3g} .. "
+                         f"{max(p['delta_chi2']):.3g})")
+            continue
+        along = "" if fr.spec.fixed.get(other) is not None or other in fr.fixed else \
+            f"; along it {other} runs {at[0]:.4g} .. {at[-1]:.4g}"
+        lines.append(f"profile   {name}: 95% (delta chi2 = 3.84) [{_fmt(p['ci_low'], 0)}, {_fmt(p['ci_high'], 0)}]"
+                     + along)
     lines.append("")
     q = f"rms {d['rms']:.4g} (ln units), N = {d['n_points']}, k = {d['n_parameters']}, dof = {d['dof']}"
     if d["chi2"] is not None:
@@ -136,15 +144,11 @@ def format_compare(rows) -> str:
 
 def save_fit(path, fr, method) -> str:
     """Write the fit under /collapse/<variant>/<method> (input data untouched)."""
-    import h5py
-
     from . import __version__
     from .store import open_results_file
 
     try:
         h5 = open_results_file(path, "a")
-    except InputError:
-        raise
     except OSError as exc:  # pragma: no cover - permission problems
         raise InputError(f"{path}: cannot open for writing: {exc}") from None
     key = f"collapse/{fr.spec.label}/{method}"
@@ -153,7 +157,7 @@ def save_fit(path, fr, method) -> str:
             del h5[key]
         g = h5.require_group(key)
         d = fr.to_dict()
-        g.attrs["json"] = json.dumps(d)
+        g.attrs["json"] = json.dumps(d, allow_nan=False)
         g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         g.attrs["noisecontact_version"] = __version__
         g.attrs["model"] = fr.spec.model
@@ -175,8 +179,12 @@ def save_fit(path, fr, method) -> str:
         h5.flush()
     finally:
         h5.close()
-    _ = h5py  # imported for its side effect of being available
     return "/" + key
+
+
+def _choice(option, value, allowed):
+    if value not in allowed:
+        raise InputError(f"{option} {value!r} is not one of {', '.join(allowed)}")
 
 
 def _check_png_arg(path):
@@ -190,9 +198,9 @@ def _check_png_arg(path):
 @click.command()
 @click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=True))
 @click.option("--method", default=None, help="Method of an HDF5 file (default: its only method).")
-@click.option("--model", type=click.Choice(["barrier", "shifted"]), default="barrier", show_default=True,
+@click.option("--model", default="barrier", show_default=True, metavar="barrier|shifted",
               help="barrier: eq. 7; shifted: fig. 5b / second eq. 15 (with sigma1).")
-@click.option("--prefactor", type=click.Choice(["shared", "per-load"]), default="shared", show_default=True,
+@click.option("--prefactor", default="shared", show_default=True, metavar="shared|per-load",
               help="One ln nu0 for all loads, or one per load.")
 @click.option("--divide-by-load", is_flag=True, help="Fit ln(rate / load) (fig. 5a, curve II).")
 @click.option("--fix", "fix", multiple=True, metavar="NAME=VALUE",
@@ -216,7 +224,7 @@ def _check_png_arg(path):
 @click.option("--save", is_flag=True, help="Also write the fit into the HDF5 file under /collapse/<variant>/<method>.")
 @click.option("--load-col", default=None, help="CSV: name of the load column (default 'load').")
 @click.option("--noise-col", default=None, help="CSV: name of the noise column (default 'K' or 'inv_K').")
-@click.option("--noise-kind", type=click.Choice(["K", "inv_K"]), default=None,
+@click.option("--noise-kind", default=None, metavar="K|inv_K",
               help="CSV: what --noise-col holds (default: inv_K if its name starts with 'inv', else K).")
 @click.option("--rate-col", default=None, help="CSV: name of the rate column (default 'rate').")
 @click.option("--stderr-col", default=None, help="CSV: name of the rate's standard-error column (default 'rate_stderr').")
@@ -231,6 +239,10 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
 
     if bootstrap < 0:
         raise InputError(f"--bootstrap {bootstrap}: must be >= 0")
+    _choice("--model", model, ("barrier", "shifted"))
+    _choice("--prefactor", prefactor, ("shared", "per-load"))
+    if noise_kind is not None:
+        _choice("--noise-kind", noise_kind, ("K", "inv_K"))
     plot_path = _check_png_arg(plot_path)
     table = cdata.load_table(input_path, method=method, unweighted=unweighted, load_col=load_col,
                              noise_col=noise_col, noise_kind=noise_kind, rate_col=rate_col, stderr_col=stderr_col)
@@ -259,7 +271,7 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
                 {"rank": r.get("rank"), "variant": r["spec"].label, "fixed": {k: float(v) for k, v in r["spec"].fixed.items()},
                  "fit": None if r["fit"] is None else r["fit"].to_dict(), "error": r["error"],
                  "delta_aic": r.get("delta_aic"), "delta_bic": r.get("delta_bic"),
-                 "akaike_weight": r.get("akaike_weight")} for r in rows]}))
+                 "akaike_weight": r.get("akaike_weight")} for r in rows]}, allow_nan=False))
         else:
             click.echo(format_compare(rows))
         fits = [r["fit"] for r in ok]
@@ -267,7 +279,7 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
         spec = ModelSpec(model, prefactor, divide_by_load, fixed)
         best = fit(table, spec, bootstrap=bootstrap, seed=seed, profile_points=profile_points)
         if as_json:
-            click.echo(json.dumps(best.to_dict()))
+            click.echo(json.dumps(best.to_dict(), allow_nan=False))
         else:
             click.echo(format_fit(best))
         fits = [best]

@@ -95,6 +95,8 @@ _METHOD_MODULES: dict[str, str] = {
     "kramers": "noisecontact.rates.kramers",
     "kramers_moderate": "noisecontact.rates.kramers",
     "mfpt": "noisecontact.rates.mfpt",
+    "langevin": "noisecontact.langevin.method",
+    "mfpt_contact": "noisecontact.rates.contact_mfpt",
 }
 
 

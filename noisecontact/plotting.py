@@ -102,8 +102,9 @@ def plot_fit(fr, table, path, title: str | None = None) -> Path:
                 continue
             vals = np.asarray(p["values"])
             x = (vals - vals.mean()) / (np.ptp(vals) or 1.0)
+            held = " (held fixed in the fit)" if p.get("held_fixed") else ""
             ax_p.plot(x, p["delta_chi2"], "o-", color=style, ms=3,
-                      label=f"{name}: {vals.min():.4g} .. {vals.max():.4g}")
+                      label=f"{name}{held}: {vals.min():.4g} .. {vals.max():.4g}")
         ax_p.axhline(3.84, color="k", ls="--", lw=0.8, label="95% level (3.84)")
         ax_p.set_xlabel("profiled value (scaled to its grid)")
         ax_p.set_ylabel("$\\Delta\\chi^2$")
@@ -179,7 +180,7 @@ def plot_landscape(setup, path, reduced_loads=None) -> Path:
     x = np.linspace(0.02, x_hi, 600)
     fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
     cols = _colors(s_all.size)
-    tops = []
+    tops, wells = [], []
     for c, s in zip(cols, s_all):
         P = s * ls.critical_load
         U = ls.energy(x * a0, np.full_like(x, P))
@@ -189,10 +190,11 @@ def plot_landscape(setup, path, reduced_loads=None) -> Path:
             for xi, mk in ((eq.x1[0], "^"), (eq.x2[0], "v")):
                 Ui = float(ls.energy(np.array([xi * a0]), np.array([P]))[0])
                 ax.plot(xi * a0 * 1e6, Ui * 1e12, mk, color=c, ms=6)
-                if mk == "^":
-                    tops.append(Ui)
+                (tops if mk == "^" else wells).append(Ui)
+        else:
+            wells.append(float(U[-1]) if math.isfinite(ls.x_wall) else float(np.min(U[x > 0.5])))
     Ub = ls.energy_scale
-    lo = -1.25 * Ub
+    lo = min(wells) - 0.25 * Ub
     hi = (max(tops) if tops else 0.0) + 0.6 * Ub
     ax.set_ylim(lo * 1e12, hi * 1e12)
     ax.set_xlim(0, x_hi * a0 * 1e6)

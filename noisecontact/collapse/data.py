@@ -44,7 +44,7 @@ class RateTable:
     @property
     def Pc_known(self) -> float | None:
         """|Pc| from the geometry (HDF5 input), else None."""
-        v = self.constants.get("Pc")
+        v = self.constants.get("Pc", self.constants.get("Fc"))
         return abs(float(v)) if v is not None and math.isfinite(float(v)) and v != 0 else None
 
     @property
@@ -86,6 +86,7 @@ class RateTable:
     def describe(self) -> dict:
         loads, _ = self.groups()
         out = {"source": self.source, "kind": self.kind, "method": self.method, "load_name": self.load_name,
+               "rate_units": self.rate_units,
                "n_points": len(self), "n_loads": int(loads.size),
                "load_range_N": [float(self.load.min()), float(self.load.max())],
                "inv_K_range": [float(self.inv_K.min()), float(self.inv_K.max())],

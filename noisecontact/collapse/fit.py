@@ -134,9 +134,7 @@ def prepare(table: RateTable, spec: ModelSpec) -> Problem:
             if xs.size < 2:
                 raise InputError(f"load {loads[g]:.6g} N has a single noise value: a per-load prefactor fits it "
                                  "exactly; use --prefactor shared or add noise values")
-    need_loads = int("n" in free) + int("Pc" in free) + (1 if ("B" in free) else 0)
-    if prob.per_load:
-        need_loads = int("n" in free) + int("Pc" in free) + int("B" in free)
+    need_loads = sum(p in free for p in ("n", "Pc", "B"))  # what the loads' slopes must determine
     if ("n" in free or "Pc" in free) and prob.n_groups < max(need_loads, 2):
         raise InputError(f"{prob.n_groups} distinct load(s) cannot determine {', '.join(p for p in ('n', 'Pc', 'B') if p in free)}; "
                          f"need at least {max(need_loads, 2)} loads (or fix parameters with --fix)")
@@ -427,8 +425,11 @@ class FitResult:
     def _param(self, name, value, se, lo, hi, fixed, sign=1.0):
         if sign < 0:
             value, lo, hi = -value, (None if hi is None else -hi), (None if lo is None else -lo)
+        unit = UNITS[name.split("[")[0]]
+        if name.startswith("ln_nu0"):
+            unit = f"ln({self.data.get('rate_units', 'rate units')})"
         return {"value": _f(value), "stderr": _f(se), "ci_low": _f(lo), "ci_high": _f(hi), "fixed": bool(fixed),
-                "unit": UNITS[name.split("[")[0]]}
+                "unit": unit}
 
     def parameter_table(self) -> dict:
         out = {}
@@ -459,6 +460,10 @@ class FitResult:
         return out
 
     def to_dict(self) -> dict:
+        """JSON-ready: every non-finite number becomes None, numpy scalars become Python ones."""
+        return _clean(self._dict())
+
+    def _dict(self) -> dict:
         names = self.names
         return {
             "model": self.spec.model,
@@ -492,6 +497,22 @@ class FitResult:
             "message": self.message,
             "warnings": self.warnings,
         }
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_clean(v) for v in obj.tolist()]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
 
 
 def _f(v):
@@ -622,6 +643,9 @@ def fit(table: RateTable, spec: ModelSpec, *, bootstrap: int = 500, seed: int = 
     fr.derived = _derived(table, fr)
     if profiles:
         fr.profiles = {p: profile(prob, fr, p, points=profile_points) for p in ("n", "Pc") if p in prob.free}
+        if "Pc" in prob.fixed and "n" in prob.free:
+            # Pc held fixed: show how the fitted n depends on that choice (they are correlated)
+            fr.profiles["Pc"] = profile(prob, fr, "Pc", points=profile_points, held_fixed=True)
     return fr
 
 
@@ -648,12 +672,14 @@ def _derived(table: RateTable, fr: FitResult) -> dict:
 
 
 # ----------------------------------------------------------------------------------
-def profile(prob: Problem, fr: FitResult, name: str, points: int = 21) -> dict:
+def profile(prob: Problem, fr: FitResult, name: str, points: int = 21, held_fixed: bool = False) -> dict:
     """Profile of chi^2 over `name` (n or Pc): refit the rest at each fixed value.
 
     delta = (RSS - RSS_min) / s^2 (chi^2 units); the profile 95% interval is where
     delta = 3.84.  For n the best Pc along the profile is reported and vice versa (they
-    are strongly correlated, NOTES.md).
+    are strongly correlated, NOTES.md).  With held_fixed (Pc fixed in the fit) the grid
+    spans ln(Pc/max|P| - 1) +- 0.5 around the fixed value: a sensitivity of n to the
+    assumed Pc; delta may then be negative (a better fit with another Pc).
     """
     v0 = fr.values[name]
     se = fr.stderr.get(name) or 0.0
@@ -661,7 +687,7 @@ def profile(prob: Problem, fr: FitResult, name: str, points: int = 21) -> dict:
         z0 = math.log(v0 / prob.Pmax - 1.0)
         dz = se / (v0 - prob.Pmax) if se > 0 else 0.5
         dz = min(max(dz, 1e-4), 3.0)
-        zs = z0 + np.linspace(-4, 4, points) * dz
+        zs = z0 + np.linspace(-4, 4, points) * dz if not held_fixed else z0 + np.linspace(-0.5, 0.5, points)
         zs = zs[(zs > PC_LOG_BOUNDS[0]) & (zs < PC_LOG_BOUNDS[1])]
         grid = prob.Pmax * (1.0 + np.exp(zs))
     else:
@@ -693,7 +719,9 @@ def profile(prob: Problem, fr: FitResult, name: str, points: int = 21) -> dict:
     lo, hi = _crossings(grid, delta, 3.841458820694124, v0)
     out = {"values": [float(g * sign) for g in grid], "delta_chi2": [float(d) for d in delta],
            f"{other}_at": [float(a * (fr.load_sign if other == "Pc" else 1.0)) for a in at],
-           "ci_low": None, "ci_high": None}
+           "ci_low": None, "ci_high": None, "held_fixed": held_fixed}
+    if held_fixed:
+        return out
     if lo is not None or hi is not None:
         lo_s = None if lo is None else lo * sign
         hi_s = None if hi is None else hi * sign

@@ -58,6 +58,8 @@ class ModelSpec:
         for k in self.fixed:
             if k not in PARAMETERS:
                 raise InputError(f"--fix {k}: unknown parameter; allowed: {', '.join(PARAMETERS)}")
+        if self.model == "barrier" and self.fixed.get("sigma1", 0.0) != 0.0:
+            raise InputError("sigma1: the barrier model has no shift (sigma1 = 0); use the shifted model")
         if self.prefactor == "per-load":
             if self.divide_by_load:
                 raise InputError("--divide-by-load has no effect with --prefactor per-load "

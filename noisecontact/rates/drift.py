@@ -15,9 +15,11 @@ Stratonovich formula (Risken ch. 11; Reimann, Phys. Rep. 361 (2002) eq. 2.42):
 Because phi(z - 1) = phi(z) + f, the inner integral over one period behind x is
 e^{phi(x)} [ A(x) + e^{-f} (A(a + 1) - A(x)) ] with the running integral
 A(x) = int_a^x e^{-phi}, for any window [a, a + 1].  So J is a single sweep of running
-integrals, evaluated here in log space (no overflow at any barrier) on 4 x 24 panels
-graded toward the well bottom and the barrier top, each with 16 Chebyshev-Lobatto nodes
-(the same spectral integration matrices as `rates.mfpt`).  Relative accuracy is better
+integrals, evaluated here in log space (no overflow at any barrier) on panels that
+equidistribute a monitor (phi changes by at most ~3 per panel; the quadratic and cubic
+widths of phi at its extrema span a panel), each with 16 Chebyshev-Lobatto nodes (the
+same spectral integration matrices as `rates.mfpt`).  The work grows like the total
+variation of phi over a period, 2 Delta V / kT + f.  Relative accuracy is better
 than 1e-9 from free drift to barriers of hundreds of kT_eff (tests compare with a direct
 double integral and with high-precision mpmath quadrature).
 
@@ -34,80 +36,101 @@ import math
 
 import numpy as np
 
-from .mfpt import _S, _T, _W, graded_breaks
+from .mfpt import _S, _T, _W
 
-PANELS = 24  # panels per graded segment (4 segments per period)
+NODES_AUX = 2048  # auxiliary grid on which the panel layout is equidistributed
+MAX_NODES = 1 << 22  # nodes evaluated at once (memory bound of a vectorised block)
 
 _SP = _W[None, :] - _S  # (_SP f)_i = int_{-1}^{t_i} f (prefix within a panel)
+_LOG_W = np.log(_W)
 
 
 def _phi(b, f, x):
     return 0.5 * b * np.sin(2.0 * math.pi * x) - f * x
 
 
-def _layout(b, f):
-    """Panel breakpoints (n, 4 * PANELS + 1) over one window [a, a + 1]."""
-    b = np.asarray(b, dtype=float)
-    f = np.asarray(f, dtype=float)
+def _window_start(b, f):
+    """The well bottom (tilted, F < Fc) or the bottleneck x = 0 (no minimum)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(b > 0, f / (np.pi * np.maximum(b, 1e-300)), np.inf)
-    tilted = s < 1.0
-    theta = np.arccos(np.clip(np.where(tilted, s, 1.0), -1.0, 1.0))  # 0 where untilted
-    # local length scales of phi: quadratic and cubic widths at the extrema (or at the
-    # bottleneck x = 0 when there are none), and the scale of the tilt itself
-    curv = 2.0 * math.pi**2 * b * np.sin(theta)
-    third = 4.0 * math.pi**3 * b * np.cos(theta) + 1e-300
-    with np.errstate(divide="ignore"):
-        w2 = np.where(curv > 0, 1.0 / np.sqrt(np.maximum(curv, 1e-300)), np.inf)
-    w3 = (1.0 / third) ** (1.0 / 3.0)
-    h = np.minimum(np.minimum(w2, w3), 0.5) / 3.0
-    # tilted: window starts at the well bottom a = -theta / 2 pi, barrier top at +theta / 2 pi
-    a = np.where(tilted, -theta / (2 * math.pi), 0.0)
-    xmax = np.where(tilted, theta / (2 * math.pi), 0.5)
-    mid1 = 0.5 * (a + xmax)
-    mid2 = 0.5 * (xmax + a + 1.0)
-    ht = np.where(tilted, np.minimum(h, 0.5 * (xmax - a)), h)
-    h_flat = np.where(tilted, ht, 0.5 / PANELS)  # untilted: only the bottleneck at a is special
-    segs = [
-        graded_breaks(a, mid1, ht, toward_hi=False, panels=PANELS),
-        graded_breaks(mid1, xmax, h_flat, toward_hi=True, panels=PANELS),
-        graded_breaks(xmax, mid2, h_flat, toward_hi=False, panels=PANELS),
-        graded_breaks(mid2, a + 1.0, ht, toward_hi=True, panels=PANELS),
-    ]
-    return np.concatenate([segs[0]] + [sg[:, 1:] for sg in segs[1:]], axis=1)
+    theta = np.arccos(np.clip(np.where(s < 1.0, s, 1.0), -1.0, 1.0))
+    return -theta / (2 * math.pi)
 
 
-def log_J(b, f) -> np.ndarray:
-    """log of the Stratonovich double integral J(b, f) (see module doc), vectorised."""
-    b = np.atleast_1d(np.asarray(b, dtype=float))
-    f = np.atleast_1d(np.asarray(f, dtype=float))
-    b, f = np.broadcast_arrays(b, f)
-    b, f = b.ravel(), f.ravel()
-    breaks = _layout(b, f)
+def _monitor(b, f, x):
+    """Panels per unit length: phi varies by at most ~3 per panel and the quadratic and
+    cubic widths of phi at its extrema are resolved by a panel each."""
+    w = 2.0 * math.pi * x
+    d1 = np.abs(math.pi * b * np.cos(w) - f)
+    d2 = np.abs(2.0 * math.pi**2 * b * np.sin(w))
+    d3 = np.abs(4.0 * math.pi**3 * b * np.cos(w))
+    return 4.0 + d1 / 3.0 + np.sqrt(d2) / 1.5 + np.cbrt(d3) / 1.5
+
+
+def _layouts(b, f):
+    """Breakpoints of one window [a, a + 1] per point, equidistributing `_monitor`."""
+    a = _window_start(b, f)
+    u = np.linspace(0.0, 1.0, NODES_AUX)
+    x = a[:, None] + u[None, :]
+    M = _monitor(b[:, None], f[:, None], x)
+    cum = np.concatenate([np.zeros((b.size, 1)),
+                          np.cumsum(0.5 * (M[:, 1:] + M[:, :-1]) / (NODES_AUX - 1), axis=1)], axis=1)
+    npan = np.ceil(cum[:, -1]).astype(np.int64)
+    out = []
+    for i in range(b.size):
+        targets = np.linspace(0.0, cum[i, -1], npan[i] + 1)
+        br = np.interp(targets, cum[i], x[i])
+        br[0], br[-1] = a[i], a[i] + 1.0
+        out.append(br)
+    return out
+
+
+def _log_J_block(b, f, breaks):
+    """log J for points sharing a panel count; breaks (n, P + 1)."""
     left, right = breaks[:, :-1], breaks[:, 1:]
     half = 0.5 * (right - left)
     x = (0.5 * (left + right))[:, :, None] + half[:, :, None] * _T  # (n, P, m)
     bb, ff = b[:, None, None], f[:, None, None]
     phi = _phi(bb, ff, x)
     g = -phi  # log of the inner integrand e^{-phi}
+    n = b.size
     with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
         c = np.max(g, axis=2, keepdims=True)
         e = np.exp(g - c)
         pre = np.maximum(half[:, :, None] * np.einsum("npj,ij->npi", e, _SP), 0.0)
         suf = np.maximum(half[:, :, None] * np.einsum("npj,ij->npi", e, _S), 0.0)
         tot = np.log(half * np.einsum("npj,j->np", e, _W)) + c[:, :, 0]
-        n = b.size
         ninf = np.full((n, 1), -np.inf)
         prefix = np.logaddexp.accumulate(tot, axis=1)
         before = np.concatenate([ninf, prefix[:, :-1]], axis=1)
         suffix = np.logaddexp.accumulate(tot[:, ::-1], axis=1)[:, ::-1]
         after = np.concatenate([suffix[:, 1:], ninf], axis=1)
+        # e^{phi(x)} times the running integrals, combined in log space
         logA = np.logaddexp(np.log(pre) + c, before[:, :, None])  # int_a^x e^{-phi}
         logB = np.logaddexp(np.log(suf) + c, after[:, :, None])  # int_x^{a+1} e^{-phi}
         inner = np.logaddexp(logA, logB - ff)
-        outer = phi + inner + np.log(_W) + np.log(half)[:, :, None]
+        outer = phi + inner + _LOG_W + np.log(half)[:, :, None]
         mx = np.max(outer, axis=(1, 2))
         return mx + np.log(np.sum(np.exp(outer - mx[:, None, None]), axis=(1, 2)))
+
+
+def log_J(b, f) -> np.ndarray:
+    """log of the Stratonovich double integral J(b, f) (see module doc), vectorised."""
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    f = np.atleast_1d(np.asarray(f, dtype=float))
+    shape = np.broadcast(b, f).shape
+    b, f = (np.broadcast_to(v, shape).ravel() for v in (b, f))
+    out = np.empty(b.size)
+    layouts = _layouts(b, f)
+    counts = np.array([br.size - 1 for br in layouts])
+    for P in np.unique(counts):
+        idx = np.flatnonzero(counts == P)
+        per = max(1, MAX_NODES // (P * _T.size))
+        for k in range(0, idx.size, per):
+            sel = idx[k:k + per]
+            breaks = np.stack([layouts[i] for i in sel])
+            out[sel] = _log_J_block(b[sel], f[sel], breaks)
+    return out.reshape(shape)
 
 
 def _log_one_minus_exp(f):

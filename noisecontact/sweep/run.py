@@ -186,11 +186,9 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
             pool.terminate()
             pool.join()
             pool = None
-        if committed:
-            warn_stream.write(f"note: {committed} committed results kept in {writer.journal_dir}; "
-                              "fix the cause and rerun with --resume, or --overwrite to discard them\n")
-        else:
-            writer.abandon()
+        # a failure (not a stop signal) is a bug or bad data that would recur on resume:
+        # leave nothing behind (the documented contract); signals keep the journal
+        writer.abandon()
         raise
     finally:
         if own_pool and pool is not None:

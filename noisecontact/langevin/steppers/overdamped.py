@@ -24,8 +24,15 @@ with the Brownian-bridge crossing probability exp(-(q_n - b)(q_{n+1} - b) / (D d
 D = 1/beta (exact for Brownian motion with constant drift across the step).  Crossings
 are dated at the middle of the step.
 
-Walkers start at q0 (the well, x2), are absorbed at b, reflected at q_wall (the flat
-punch; inf otherwise) and right-censored after n_max steps.  Lanes refill with new
+Reflecting wall (the flat punch; q_wall = inf otherwise): a walker near the wall takes
+the exact reflected step for constant drift, X = Y - max(0, M - q_wall) with Y the free
+endpoint and M the maximum of the Brownian bridge from q_n to Y, sampled exactly as
+(q_n + Y + sqrt((Y - q_n)^2 - 2 sigma^2 dt ln U)) / 2 (Lepingle 1995).  A plain mirror
+step is biased by several percent for the punch, whose well is the wall (a boundary
+layer of width 1/(beta |u'(1)|)).
+
+Walkers start at q0 (the well, x2), are absorbed at b and right-censored after n_max
+steps.  Lanes refill with new
 trajectories until n_traj have been started; every started trajectory is finished.
 """
 from __future__ import annotations
@@ -59,7 +66,7 @@ def _make_step(model: int, scheme: int):
         return -du + ito_beta * ix2, d2u * ix + 2.0 * ito_beta * ix2 * ix2
 
     @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-    def step(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta, qw):
+    def step(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
         f, k = drift_curv(q, c5, c3, c2, c1, cm, ito_beta, qmin)
         g = 1.0 / (1.0 + max(0.0, dt * k - theta))
         noise = sig * z
@@ -68,8 +75,6 @@ def _make_step(model: int, scheme: int):
             f2, k2 = drift_curv(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
             g2 = 1.0 / (1.0 + max(0.0, dt * k2 - theta))
             qn = q + 0.5 * (g * f + g2 * f2) * dt + noise
-        if qn > qw:
-            qn = 2.0 * qw - qn
         return qn
 
     return step
@@ -138,11 +143,12 @@ def run_batch(step, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, t
             raw[l] = r
             x = q[l]
             qo[l] = x
-            xn = step(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta, qw)
+            xn = step(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
             a = age[l] + 1
             age[l] = a
             qq = (x - b) * (xn - b) * inv_ddt
-            fl = (rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX))
+            ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
+            fl = (rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
             flag[l] = fl
             nflag += fl
             q[l] = xn
@@ -158,13 +164,23 @@ def run_batch(step, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, t
                 continue
             r = raw[l]
             idx = np.int64(r & np.uint64(0xFF))
+            xo_l = qo[l]
             if ((r >> np.uint64(9)) & _MASK52) >= KI[idx]:
                 z = _normal_finish(state, l, r)
-                q[l] = step(qo[l], z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta, qw)
+                q[l] = step(xo_l, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
             xn = q[l]
+            if (qw - xo_l) * (qw - xn) * inv_ddt < QMAX:
+                # exact reflection for a constant drift over the step (Skorokhod map of
+                # the free path): X = Y - max(0, M - qw), M the maximum of the Brownian
+                # bridge from xo to the free endpoint Y, sampled exactly
+                u = next_double(state, l)
+                d = xn - xo_l
+                m = 0.5 * (xo_l + xn + math.sqrt(d * d - 2.0 * sig * sig * math.log1p(-u)))
+                xn = xn - max(0.0, m - qw)
+                q[l] = xn
             hit = xn <= b
             if not hit and bridge:
-                qq = (qo[l] - b) * (xn - b) * inv_ddt
+                qq = (xo_l - b) * (xn - b) * inv_ddt
                 if qq < QMAX:
                     hit = next_double(state, l) < math.exp(-qq)
             done = hit or age[l] >= n_max

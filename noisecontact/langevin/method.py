@@ -1,0 +1,95 @@
+"""`method: langevin`: Langevin first-passage ensembles, one grid row per work unit."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..methods import COMMON_COLUMNS, Method, MethodResult, register
+from ..rates.common import contact_scales, rate_columns
+
+EXTRA_COLUMNS = {
+    "n_events": "1",
+    "n_censored": "1",
+    "n_trajectories": "1",
+    "total_time": "s",
+    "mean_waiting_time": "s",
+    "cv_waiting_time": "1",
+    "rate_ci_low": "1/s",
+    "rate_ci_high": "1/s",
+    "exp_test_z": "1",
+    "exp_test_pvalue": "1",
+    "dt": "s",
+    "k_dt": "1",
+    "t_max": "s",
+    "n_steps": "1",
+    "wall_time": "s",
+    "bias_bound": "1",
+    "stop_reason": "",
+}
+COLUMNS = {**COMMON_COLUMNS, **EXTRA_COLUMNS}
+_INT = ("n_events", "n_censored", "n_trajectories", "n_steps")
+
+
+def run_langevin(config, rows) -> MethodResult:
+    from .ensemble import run_row
+
+    setup = config.setup
+    opts = config.section("langevin")
+    _du, _beta, _k1, _k2, columns = contact_scales(setup, rows)
+    per_row = [run_row(setup, opts, config.seed, int(i), float(s), float(K))
+               for i, s, K in zip(rows.index, rows.reduced_load, rows.K)]
+    rate = np.array([r["rate"] for r in per_row])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_rate = np.where(rate > 0, np.log(np.where(rate > 0, rate, 1.0)), np.nan)
+    columns.update(rate_columns(log_rate, [r["rate_stderr"] for r in per_row]))
+    columns["rate"] = rate
+    for name in EXTRA_COLUMNS:
+        vals = [r[name] for r in per_row]
+        if name == "stop_reason":
+            columns[name] = np.array([v.encode() for v in vals], dtype="S20")
+        elif name in _INT:
+            columns[name] = np.array(vals, dtype=np.int64)
+        else:
+            columns[name] = np.array(vals, dtype=float)
+    warnings = []
+    for i, r in zip(rows.index, per_row):
+        if r["n_events"] == 0:
+            warnings.append(f"langevin: row {i}: no rupture within t_max = {r['t_max']:.3g} s in "
+                            f"{r['n_trajectories']} trajectories; rate is NaN, rate_ci_high an upper bound")
+        elif r["stop_reason"] != "target":
+            warnings.append(f"langevin: row {i}: stopped by {r['stop_reason']} before the target error "
+                            f"(relative stderr {1 / math.sqrt(r['n_events']):.3g})")
+        if r["n_censored"] > 0:
+            warnings.append(f"langevin: row {i}: {r['n_censored']} of {r['n_trajectories']} trajectories "
+                            "censored at t_max (kept in the censored-MLE rate)")
+        if r["exp_test_pvalue"] == r["exp_test_pvalue"] and r["exp_test_pvalue"] < 1e-3:
+            warnings.append(f"langevin: row {i}: waiting times are not exponential (score test z = "
+                            f"{r['exp_test_z']:.2f}); the barrier may be too low for a rate")
+    ragged = {}
+    if opts.store_waiting_times:
+        ragged["waiting_times"] = [r["waiting_times"] for r in per_row]
+    return MethodResult(columns, ragged=ragged, warnings=warnings)
+
+
+def _cost(config, rows):
+    """Rough CPU seconds per row: steps to the target at ~2e8 steps/s."""
+    from .ensemble import build_problem, choose_dt
+
+    opts = config.section("langevin")
+    out = np.empty(len(rows))
+    for j, (s, K) in enumerate(zip(rows.reduced_load, rows.K)):
+        try:
+            p = build_problem(config.setup, opts, float(s), float(K))
+            n = min(opts.max_trajectories, 1.0 / opts.target_rel_error**2)
+            steps = min(n * min(p.T_pred, 50 * p.T_pred) / choose_dt(p, opts), opts.max_steps)
+            out[j] = steps / 2e8
+        except Exception:  # noqa: BLE001 - a cost estimate must never fail a dry run
+            out[j] = 1.0
+    return out
+
+
+register(Method("langevin", run_langevin, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
+                sections=("langevin",),
+                description="Langevin first-passage ensembles (overdamped, underdamped BAOAB, "
+                            "contact_overdamped), censored-MLE rate with exact CI"))

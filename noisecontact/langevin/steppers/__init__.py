@@ -1,0 +1,13 @@
+"""numba first-passage kernels, one per model family, behind one interface:
+
+    steps = run_batch(..., n_traj, ..., out_t, out_cens)
+
+runs `n_traj` trajectories on a block of lanes (a (4, L) xoshiro256++ state from
+`langevin.rng.seed_lanes`) to absorption or censoring, writes each trajectory's time
+(model time units) and censoring flag, and returns the trajectory-steps done.  Modules
+are imported lazily by `langevin.ensemble` so a sweep compiles only what it uses.
+
+    overdamped.py   additive-noise overdamped models (Euler or Heun, Brownian bridge):
+                    `overdamped` (x) and `contact_overdamped` (y = x^2/2)
+    underdamped.py  BAOAB for the inertial a-coordinate model `underdamped`
+"""

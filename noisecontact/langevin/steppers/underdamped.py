@@ -1,0 +1,178 @@
+"""Underdamped (inertial) first-passage kernel: BAOAB splitting, lane-parallel.
+
+Model `underdamped`, the a-coordinate with inertia (NOTES.md: the paper's parameters
+are underdamped), dimensionless with time unit tau0 = gamma a0^2 / U_b, friction 1:
+
+    dx = v dt,    eps dv = -u'(x) dt - v dt + sqrt(2 / beta) dW,    eps = tau_L / tau0
+
+(eps = (omega_b tau_L)^2 / k1: the damping ratio r = omega_b tau_L = sqrt(eps k1)).
+
+BAOAB (Leimkuhler & Matthews 2013), step h:
+    B: v += (h/2) f(x)/eps;  A: x += (h/2) v;  O: v = c v + sqrt((1 - c^2)/(beta eps)) xi,
+    c = exp(-h/eps) (exact OU);  A: x += (h/2) v;  B: v += (h/2) f(x)/eps.
+Configurational sampling is second order; the O step is exact at any friction.
+
+Step guard: each kick is divided by 1 + max(0, h^2 u''(x)/eps - theta) (exactly 1 where
+h omega < sqrt(theta)), so that walkers thrown up the stiff a^5 wall by strong noise
+cannot blow the Verlet part up.
+
+Monitoring: positions are C^1 in time, so a crossing missed between steps costs O(h^2)
+in the passage time (no Brownian-bridge term; the position has no Brownian part).
+Walkers start at x2 with a Maxwell velocity, are absorbed when x <= b (dated at the end
+of the step), reflected elastically (v -> -v) at the punch wall.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..rng import KI, WI, _normal_finish, normal
+
+_FM = {"contract", "arcp", "nsz", "afn", "reassoc"}
+_MASK52 = np.uint64(0x000FFFFFFFFFFFFF)
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _force(x, c5, c3, c2, c1, cm, xmin):
+    x = max(x, xmin)
+    ix = 1.0 / x
+    ix2 = ix * ix
+    x2 = x * x
+    du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
+    d2u = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
+    return -du, d2u
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens):
+    """n_traj trajectories to absorption (x <= b) or censoring; returns trajectory-steps."""
+    L = state.shape[1]
+    c5, c3, c2, c1, cm = c[0], c[1], c[2], c[3], c[4]
+    xmin = 0.5 * b
+    hh = 0.5 * dt
+    hk = hh / eps  # kick factor
+    h2e = dt * dt / eps  # (h omega)^2 = h^2 u''/eps
+    cfr = math.exp(-dt / eps)
+    sv = math.sqrt(max(0.0, 1.0 - cfr * cfr) / (beta * eps))
+    v_th = math.sqrt(1.0 / (beta * eps))
+    x = np.full(L, x0)
+    v = np.empty(L)
+    xo = np.empty(L)
+    vo = np.empty(L)
+    age = np.zeros(L, dtype=np.int64)
+    traj = np.full(L, -1, dtype=np.int64)
+    raw = np.empty(L, dtype=np.uint64)
+    flag = np.zeros(L, dtype=np.uint8)
+    never = np.int64(1) << np.int64(62)
+    started = 0
+    for l in range(L):
+        v[l] = v_th * normal(state, l)
+        if started < n_traj:
+            traj[l] = started
+            started += 1
+        else:
+            age[l] = -never
+    active = started
+    Le = L
+    steps = 0
+    while active > 0:
+        nflag = 0
+        for l in range(Le):
+            s0 = state[0, l]
+            s1 = state[1, l]
+            s2 = state[2, l]
+            s3 = state[3, l]
+            r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
+            t = s1 << np.uint64(17)
+            s2 ^= s0
+            s3 ^= s1
+            s1 ^= s2
+            s0 ^= s3
+            s2 ^= t
+            s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
+            state[0, l] = s0
+            state[1, l] = s1
+            state[2, l] = s2
+            state[3, l] = s3
+            idx = np.int64(r & np.uint64(0xFF))
+            rr = r >> np.uint64(8)
+            rabs = (rr >> np.uint64(1)) & _MASK52
+            z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
+            raw[l] = r
+            xx = x[l]
+            vv = v[l]
+            xo[l] = xx
+            vo[l] = vv
+            xx, vv = _step(xx, vv, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw)
+            a = age[l] + 1
+            age[l] = a
+            fl = (rabs >= KI[idx]) | (xx <= b) | (a >= n_max)
+            flag[l] = fl
+            nflag += fl
+            x[l] = xx
+            v[l] = vv
+        steps += active
+        if nflag == 0:
+            continue
+        for l in range(Le):
+            if flag[l] == 0:
+                continue
+            if traj[l] < 0:
+                x[l] = x0
+                v[l] = 0.0
+                age[l] = -never
+                continue
+            r = raw[l]
+            idx = np.int64(r & np.uint64(0xFF))
+            if ((r >> np.uint64(9)) & _MASK52) >= KI[idx]:
+                z = _normal_finish(state, l, r)
+                x[l], v[l] = _step(xo[l], vo[l], z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta,
+                                   hh, cfr, sv, xw)
+            hit = x[l] <= b
+            if hit or age[l] >= n_max:
+                i = traj[l]
+                out_t[i] = age[l] * dt
+                out_cens[i] = 0 if hit else 1
+                x[l] = x0
+                v[l] = v_th * normal(state, l)
+                if started < n_traj:
+                    traj[l] = started
+                    started += 1
+                    age[l] = 0
+                else:
+                    traj[l] = -1
+                    age[l] = -never
+                    active -= 1
+        if active > 0 and active * 2 <= Le and Le > 8:
+            j = 0
+            for l in range(Le):
+                if traj[l] >= 0:
+                    if j != l:
+                        for w in range(4):
+                            tmp = state[w, j]
+                            state[w, j] = state[w, l]
+                            state[w, l] = tmp
+                        x[j], x[l] = x[l], x[j]
+                        v[j], v[l] = v[l], v[j]
+                        age[j], age[l] = age[l], age[j]
+                        traj[j], traj[l] = traj[l], traj[j]
+                    j += 1
+            Le = max(j, 8)
+    return steps
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _step(x, v, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
+    f, k = _force(x, c5, c3, c2, c1, cm, xmin)
+    v = v + hk * f / (1.0 + max(0.0, h2e * k - theta))  # B
+    x = x + hh * v  # A
+    v = cfr * v + sv * z  # O (exact)
+    x = x + hh * v  # A
+    if x > xw:  # elastic wall (flat punch)
+        x = 2.0 * xw - x
+        v = -v
+    f, k = _force(x, c5, c3, c2, c1, cm, xmin)
+    v = v + hk * f / (1.0 + max(0.0, h2e * k - theta))  # B
+    return x, v

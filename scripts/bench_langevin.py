@@ -1,0 +1,131 @@
+"""Benchmark: the Langevin first-passage engine against plain baselines, in one run.
+
+Problem: overdamped JKR sphere (the paper's R, E*, W), P/Pc = 0.5, barrier 4 kT,
+absorbing at 0.5 a1, start at a2; exact rate from the `mfpt` quadrature.
+
+    (a) ours          noisecontact.langevin (Heun + Brownian bridge, dt auto; and Euler)
+    (b) numpy EM      vectorised Euler-Maruyama over an array of walkers, one
+                      Generator.standard_normal call per step, absorbed walkers dropped
+    (c) numba+np.rand a numba loop per walker calling np.random.normal each step
+
+All run single-threaded at the same dt (ours: dt auto, dt k = 0.05).  Reported: trajectory
+steps per CPU second, wall time to a 1% relative standard error (10^4 ruptures; measured
+for ours, extrapolated linearly from the measured run for the baselines), and the rate's
+deviation from exact with its standard error.  Usage: python scripts/bench_langevin.py
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numba as nb
+import numpy as np
+
+from noisecontact import parse_config
+from noisecontact.contact.base import reduced_force
+from noisecontact.langevin import ensemble
+from noisecontact.methods import get_method
+
+CONFIG = """
+contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
+particle: {m: 4.2e-9, tau_L: 0.01}
+sweep: {load: {reduced: [0.5]}, noise: {barrier_over_kT: [4]}}
+method: [mfpt, langevin]
+langevin: {target_rel_error: 0.01, store_waiting_times: false, scheme: SCHEME}
+seed: 2026
+"""
+
+
+def numpy_em(c, x0, b, beta, dt, n, seed):
+    """Plain vectorised Euler-Maruyama; returns (passage times, steps)."""
+    rng = np.random.default_rng(seed)
+    x = np.full(n, x0)
+    t_idx = np.arange(n)
+    out = np.empty(n)
+    sig = math.sqrt(2 * dt / beta)
+    k, steps = 0, 0
+    while x.size:
+        k += 1
+        steps += x.size
+        x = x - reduced_force(c, x) * dt + sig * rng.standard_normal(x.size)
+        hit = x <= b
+        if hit.any():
+            out[t_idx[hit]] = k * dt
+            keep = ~hit
+            x, t_idx = x[keep], t_idx[keep]
+    return out, steps
+
+
+@nb.njit(cache=True)
+def _numba_np_random(c, x0, b, beta, dt, n, seed):
+    np.random.seed(seed)
+    out = np.empty(n)
+    sig = math.sqrt(2 * dt / beta)
+    steps = 0
+    for i in range(n):
+        x = x0
+        k = 0
+        while x > b:
+            du = 5 * c[0] * x**4 + 3 * c[1] * x**2 + 2 * c[2] * x + c[3] - c[4] / (x * x)
+            x = x - du * dt + sig * np.random.normal()
+            k += 1
+        out[i] = k * dt
+        steps += k
+    return out, steps
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline-trajectories", type=int, default=1500)
+    args = ap.parse_args(argv)
+
+    rows_out = []
+    cfg = parse_config(CONFIG.replace("SCHEME", "heun"))
+    rows = cfg.grid()
+    exact = get_method("mfpt").run(cfg, rows).columns["rate"][0]
+    setup, opts = cfg.setup, cfg.section("langevin")
+    s, K = float(rows.reduced_load[0]), float(rows.K[0])
+    prob = ensemble.build_problem(setup, opts, s, K)
+    dt = ensemble.choose_dt(prob, opts)
+    T_exact = 1.0 / (exact * prob.time_unit)
+
+    # warm-up (compiles or loads cached kernels)
+    for scheme in ("heun", "euler"):
+        o = parse_config(CONFIG.replace("SCHEME", scheme)).section("langevin")
+        ensemble.run_row(setup, o.__class__(**{**o.__dict__, "target_rel_error": 0.3}), 1, 0, s, K)
+    _numba_np_random(prob.c, prob.q0, prob.b, prob.beta, dt, 2, 1)
+
+    for scheme in ("heun", "euler"):
+        o = parse_config(CONFIG.replace("SCHEME", scheme)).section("langevin")
+        w0, c0 = time.perf_counter(), time.process_time()
+        r = ensemble.run_row(setup, o, cfg.seed, 0, s, K)
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        rows_out.append((f"ours ({scheme} + bridge)", r["n_steps"] / cpu, wall, r["rate"] / exact - 1,
+                         1 / math.sqrt(r["n_events"]), r["n_events"], r["k_dt"]))
+    ours = rows_out[0][1]
+
+    n = args.baseline_trajectories
+    w0, c0 = time.perf_counter(), time.process_time()
+    t, steps = numpy_em(prob.c, prob.q0, prob.b, prob.beta, dt, n, 1)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    rows_out.append(("numpy EM (vectorised)", steps / cpu, wall * 1e4 / n, T_exact / t.mean() - 1,
+                     1 / math.sqrt(n), n, dt * prob.k_scale))
+    w0, c0 = time.perf_counter(), time.process_time()
+    t, steps = _numba_np_random(prob.c, prob.q0, prob.b, prob.beta, dt, n, 2)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    rows_out.append(("numba + np.random.normal", steps / cpu, wall * 1e4 / n, T_exact / t.mean() - 1,
+                     1 / math.sqrt(n), n, dt * prob.k_scale))
+
+    print(f"overdamped sphere, P/Pc = 0.5, barrier 4 kT, dt k = {dt * prob.k_scale:.3g}, "
+          f"exact rate {exact:.6g} 1/s (mfpt), exact MFPT {T_exact:.4g} tau0 = {T_exact / dt:.3g} steps")
+    print()
+    print("| engine | M steps / CPU s | ratio (ours/this) | wall to 1% (s) | rate - exact | std. err. | trajectories |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name, sps, wall, dev, se, ntraj, _kdt in rows_out:
+        extrap = "" if name.startswith("ours") else " (extrap.)"
+        print(f"| {name} | {sps / 1e6:.0f} | {ours / sps:.1f}x | {wall:.2f}{extrap} | {dev:+.2%} | {se:.2%} | {ntraj} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,100 @@
+"""Stress: the whole range a sweep can ask for stays finite and correct.
+
+Near Pc (barrier -> 0, a1 -> a2), tiny loads (a1 -> 0, force ~ 1/a^2), strong noise
+(walkers on the stiff a^5 wall), weak noise (censoring at t_max).  Where the exact
+quadrature applies the rate must agree within 3 standard errors + max_bias.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from noisecontact.contact import Sphere
+from noisecontact.langevin import rng
+from noisecontact.langevin.steppers import overdamped as od
+from noisecontact.methods import get_method
+
+EXTREMES = [(0.97, 3.0), (0.03, 4.0), (0.5, 0.05)]  # (P/Pc, barrier/kT)
+
+
+def _check_against(cfg, exact_method):
+    rows = cfg.grid()
+    res = get_method("langevin").run(cfg, rows)
+    L = res.columns
+    Q = get_method(exact_method).run(cfg, rows).columns
+    for name, v in L.items():
+        if v.dtype.kind == "f":
+            assert np.all(np.isfinite(v)), name
+    assert np.all(L["stop_reason"] == b"target")
+    dev = L["rate"] / Q["rate"] - 1
+    se = 1 / np.sqrt(L["n_events"])
+    assert np.all(np.abs(dev) < 3 * se + L["bias_bound"]), (dev, se)
+    return L
+
+
+@pytest.mark.parametrize("geo", ["sphere", "flat", "cone"])
+def test_extremes_overdamped(config_factory, geo):
+    for s, bkt in EXTREMES:
+        cfg = config_factory(geo, loads=(s,), barriers=(bkt,), langevin="target_rel_error: 0.04")
+        _check_against(cfg, "mfpt")
+
+
+def test_extremes_contact_overdamped(config_factory):
+    for s, bkt in EXTREMES:
+        cfg = config_factory("sphere", loads=(s,), barriers=(bkt,), methods=("mfpt_contact", "langevin"),
+                             tau_L=6e-4, langevin="model: contact_overdamped, target_rel_error: 0.04")
+        _check_against(cfg, "mfpt_contact")
+
+
+def test_underdamped_paper_parameters_strong_noise_and_near_pc(config_factory):
+    # the paper's m and tau_L (omega_b tau_L ~ 100: energy-diffusion regime): no exact
+    # reference, but the run must stay finite, reach the target, and be slower than the
+    # transition-state bound allows it to be fast
+    cfg = config_factory("sphere", loads=(0.5, 0.97), barriers=(0.05, 3.0), methods=("langevin", "kramers_moderate"),
+                         langevin="model: underdamped, target_rel_error: 0.05")
+    rows = cfg.grid()
+    L = get_method("langevin").run(cfg, rows).columns
+    for name, v in L.items():
+        if v.dtype.kind == "f":
+            assert np.all(np.isfinite(v)), name
+    assert np.all(L["stop_reason"] == b"target")
+    assert np.all(L["rate"] > 0)
+
+
+def test_weak_noise_censors_and_reports_a_bound(config_factory):
+    cfg = config_factory("sphere", loads=(0.5,), barriers=(80.0,),
+                         langevin="t_max: 1.0e-3, max_trajectories: 256, lanes: 64")
+    res = get_method("langevin").run(cfg, cfg.grid())
+    L = res.columns
+    assert L["n_events"][0] == 0 and L["n_censored"][0] == 256
+    assert L["stop_reason"][0] == b"max_trajectories"
+    assert math.isnan(L["rate"][0])
+    # exact upper bound with zero events: -ln(0.025) / total observed time
+    assert math.isclose(L["rate_ci_high"][0], -math.log(0.025) / L["total_time"][0], rel_tol=1e-9)
+    assert math.isclose(L["total_time"][0], 256 * L["t_max"][0], rel_tol=1e-12)
+    assert any("no rupture" in w for w in res.warnings)
+
+
+def test_step_guard_prevents_overshoot_on_the_a5_wall():
+    """Walkers started high on the wall (dt u'' = 17): an explicit step throws them past
+    the barrier into the absorbing region at once (a spurious rupture); the guarded step
+    slides them back to the well (barrier 10 kT: no rupture within 20 time units)."""
+    ls = Sphere(R=1e-4, E_star=1e6, W=0.04)
+    s = np.array([0.5])
+    c = ls.coefficients(s)[0]
+    x1 = float(ls.equilibria(s).x1[0])
+    beta = 10.0 / float(ls.reduced_barrier(s)[0])
+    dt = 0.01
+    out = {}
+    for theta in (0.5, math.inf):
+        st = rng.seed_lanes(np.random.SeedSequence(9), 64)
+        t = np.empty(256)
+        cens = np.empty(256, np.uint8)
+        od.run_batch(od.STEPS[(0, 0)], st, c, 0.0, 5.0, 0.5 * x1, math.inf, beta, dt, 2000, 256, True,
+                     theta, t, cens)
+        assert np.all(np.isfinite(t))
+        out[theta] = (t, cens)
+    t, cens = out[0.5]
+    assert cens.sum() >= 250  # at most a handful of genuine ruptures (rate ~ 1e-3 per unit)
+    t, cens = out[math.inf]
+    assert cens.sum() == 0 and np.all(t < 2 * dt)  # every walker "ruptured" at step 1

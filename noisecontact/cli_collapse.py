@@ -172,7 +172,7 @@ def save_fit(path, fr, method) -> str:
                                               np.nan if p["ci_high"] is None else p["ci_high"]])
             g.attrs[f"{name}_fixed"] = p["fixed"]
         for k in ("rms", "aic", "bic", "n_points"):
-            g.attrs[k] = d[k]
+            g.attrs[k] = np.nan if d[k] is None else d[k]
         if d["ln_nu0_per_load"]:
             g.create_dataset("ln_nu0_per_load", data=np.array([[p["load"], p["value"], p["stderr"] or np.nan]
                                                                for p in d["ln_nu0_per_load"]]))

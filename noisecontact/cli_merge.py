@@ -49,7 +49,12 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
     files = []
     try:
         for p in parts:
-            files.append(open_results_file(p))
+            h5 = open_results_file(p)
+            files.append(h5)
+            lacking = [k for k in ("config_sha256", "seed", "n_rows", "noisecontact_version") if k not in h5.attrs]
+            lacking += [g for g in ("grid", "results") if g not in h5]
+            if lacking:
+                raise InputError(f"{p}: damaged results file (missing {', '.join(lacking)})")
         ref, ref_path = files[0], parts[0]
         checks = (("config_sha256", "config (sha256)"), ("seed", "seed"),
                   ("noisecontact_version", "noisecontact version"), ("format_version", "format version"),

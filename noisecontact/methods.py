@@ -95,6 +95,10 @@ _METHOD_MODULES: dict[str, str] = {
     "kramers": "noisecontact.rates.kramers",
     "kramers_moderate": "noisecontact.rates.kramers",
     "mfpt": "noisecontact.rates.mfpt",
+    "drift_exact": "noisecontact.systems.rolling",
+    "rolling_langevin": "noisecontact.systems.rolling",
+    "fibrils_meanfield": "noisecontact.systems.fibrils",
+    "fibril_bundle": "noisecontact.systems.fibrils",
     "langevin": "noisecontact.langevin.method",
     "mfpt_contact": "noisecontact.rates.contact_mfpt",
 }

@@ -103,8 +103,10 @@ def plot_fit(fr, table, path, title: str | None = None) -> Path:
             vals = np.asarray(p["values"])
             x = (vals - vals.mean()) / (np.ptp(vals) or 1.0)
             held = " (held fixed in the fit)" if p.get("held_fixed") else ""
-            ax_p.plot(x, p["delta_chi2"], "o-", color=style, ms=3,
+            ax_p.plot(x, p["delta_chi2"], "o--" if held else "o-", color=style, ms=3,
                       label=f"{name}{held}: {vals.min():.4g} .. {vals.max():.4g}")
+        lowest = min(min(p["delta_chi2"]) for p in fr.profiles.values() if p)
+        ax_p.set_ylim(min(-0.5, lowest - 0.5), 20.0)  # the 95% region; steeper parts are cut
         ax_p.axhline(3.84, color="k", ls="--", lw=0.8, label="95% level (3.84)")
         ax_p.set_xlabel("profiled value (scaled to its grid)")
         ax_p.set_ylabel("$\\Delta\\chi^2$")

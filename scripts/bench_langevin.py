@@ -10,7 +10,7 @@ absorbing at 0.5 a1, start at a2; exact rate from the `mfpt` quadrature.
 
 All run single-threaded at the same dt (ours: dt auto, dt k = 0.05).  Reported: trajectory
 steps per CPU second, wall time to a 1% relative standard error (10^4 ruptures; measured
-for ours, extrapolated linearly from the measured run for the baselines), and the rate's
+measured: the baselines also run 10^4 trajectories to completion), and the rate's
 deviation from exact with its standard error.  Usage: python scripts/bench_langevin.py
 """
 from __future__ import annotations
@@ -38,17 +38,27 @@ seed: 2026
 
 
 def numpy_em(c, x0, b, beta, dt, n, seed):
-    """Plain vectorised Euler-Maruyama; returns (passage times, steps)."""
+    """Plain vectorised Euler-Maruyama over all n walkers at once (a fair, tight NumPy
+    version: explicit power-sum force, in-place updates, absorbed walkers compacted
+    away); returns (passage times, trajectory-steps)."""
     rng = np.random.default_rng(seed)
     x = np.full(n, x0)
     t_idx = np.arange(n)
     out = np.empty(n)
     sig = math.sqrt(2 * dt / beta)
+    a5, a3, a2, a1, am = 5 * c[0] * dt, 3 * c[1] * dt, 2 * c[2] * dt, c[3] * dt, c[4] * dt
     k, steps = 0, 0
+    z = np.empty(n)
     while x.size:
         k += 1
-        steps += x.size
-        x = x - reduced_force(c, x) * dt + sig * rng.standard_normal(x.size)
+        m = x.size
+        steps += m
+        zz = z[:m]
+        rng.standard_normal(out=zz)
+        x2 = x * x
+        drift = ((a5 * x2 + a3) * x2 + a2 * x + a1) - am / x2
+        x -= drift
+        x += sig * zz
         hit = x <= b
         if hit.any():
             out[t_idx[hit]] = k * dt
@@ -77,7 +87,7 @@ def _numba_np_random(c, x0, b, beta, dt, n, seed):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--baseline-trajectories", type=int, default=1500)
+    ap.add_argument("--baseline-trajectories", type=int, default=10000)
     args = ap.parse_args(argv)
 
     rows_out = []
@@ -123,7 +133,7 @@ def main(argv=None):
     print("| engine | M steps / CPU s | ratio (ours/this) | wall to 1% (s) | rate - exact | std. err. | trajectories |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for name, sps, wall, dev, se, ntraj, _kdt in rows_out:
-        extrap = "" if name.startswith("ours") else " (extrap.)"
+        extrap = "" if name.startswith("ours") or ntraj >= 10000 else " (extrap.)"
         print(f"| {name} | {sps / 1e6:.0f} | {ours / sps:.1f}x | {wall:.2f}{extrap} | {dev:+.2%} | {se:.2%} | {ntraj} |")
 
 

@@ -168,10 +168,10 @@ def from_results(path, method=None, use_stderr=True) -> RateTable:
     if not ok.any():
         raise InputError(f"{path}: method '{method}' has no finite rates to fit")
     constants = dict(res.constants)
+    sign = _sign(P[ok]) if np.any(P[ok]) else float(np.sign(constants.get("Pc", -1.0)) or -1.0)
     return RateTable(load=np.abs(P[ok]), inv_K=1.0 / K[ok], log_rate=lr[ok],
                      log_stderr=None if se is None else se[ok], source=str(path), kind="hdf5",
-                     method=method, load_name=load_name, load_sign=_sign(P[ok]) if np.any(P[ok]) else
-                     float(np.sign(constants.get("Pc", -1.0)) or -1.0),
+                     method=method, load_name=load_name, load_sign=sign,
                      rate_units=res.units.get(method, {}).get("rate", "1/s") or "1/s",
                      constants=constants, notes=tuple(notes))
 

@@ -489,8 +489,8 @@ class FitResult:
             "bootstrap_failed": self.n_boot_failed,
             "wald_interval": {k: [_f(a), _f(b)] for k, (a, b) in self.wald.items()},
             "profiles": self.profiles,
-            "start": self.start,
-            "arrhenius_lines": self.lines,
+            "start": {k: (v * self.load_sign if k == "Pc" else v) for k, v in self.start.items()},
+            "arrhenius_lines": [dict(ln, load=ln["load"] * self.load_sign) for ln in self.lines],
             "derived": self.derived,
             "data": self.data,
             "converged": self.converged,
@@ -645,7 +645,16 @@ def fit(table: RateTable, spec: ModelSpec, *, bootstrap: int = 500, seed: int = 
         fr.profiles = {p: profile(prob, fr, p, points=profile_points) for p in ("n", "Pc") if p in prob.free}
         if "Pc" in prob.fixed and "n" in prob.free:
             # Pc held fixed: show how the fitted n depends on that choice (they are correlated)
-            fr.profiles["Pc"] = profile(prob, fr, "Pc", points=profile_points, held_fixed=True)
+            # grid: +-4 standard errors of Pc as if it were free (J at the fixed-Pc optimum)
+            fx = {k: v for k, v in prob.fixed.items() if k != "Pc"}
+            pf = replace(prob, fixed=fx, free=[p for p in SHAPE if p not in fx])
+            Jf = phys_jacobian(pf, phys)
+            try:
+                cf = np.linalg.pinv(Jf.T @ Jf) * s2
+                se_pc = float(np.sqrt(max(cf[pf.free.index("Pc"), pf.free.index("Pc")], 0.0)))
+            except np.linalg.LinAlgError:
+                se_pc = 0.0
+            fr.profiles["Pc"] = profile(prob, fr, "Pc", points=profile_points, held_fixed=True, se=se_pc)
     return fr
 
 
@@ -672,22 +681,24 @@ def _derived(table: RateTable, fr: FitResult) -> dict:
 
 
 # ----------------------------------------------------------------------------------
-def profile(prob: Problem, fr: FitResult, name: str, points: int = 21, held_fixed: bool = False) -> dict:
+def profile(prob: Problem, fr: FitResult, name: str, points: int = 21, held_fixed: bool = False,
+            se: float | None = None) -> dict:
     """Profile of chi^2 over `name` (n or Pc): refit the rest at each fixed value.
 
     delta = (RSS - RSS_min) / s^2 (chi^2 units); the profile 95% interval is where
     delta = 3.84.  For n the best Pc along the profile is reported and vice versa (they
     are strongly correlated, NOTES.md).  With held_fixed (Pc fixed in the fit) the grid
-    spans ln(Pc/max|P| - 1) +- 0.5 around the fixed value: a sensitivity of n to the
-    assumed Pc; delta may then be negative (a better fit with another Pc).
+    spans +-4 `se` (Pc's standard error as if it were free) around the fixed value: the
+    sensitivity of n to the assumed Pc; delta may then be negative (a better fit with
+    another Pc) and no interval is reported.
     """
     v0 = fr.values[name]
-    se = fr.stderr.get(name) or 0.0
+    se = (se if se is not None else fr.stderr.get(name)) or 0.0
     if name == "Pc":
         z0 = math.log(v0 / prob.Pmax - 1.0)
         dz = se / (v0 - prob.Pmax) if se > 0 else 0.5
         dz = min(max(dz, 1e-4), 3.0)
-        zs = z0 + np.linspace(-4, 4, points) * dz if not held_fixed else z0 + np.linspace(-0.5, 0.5, points)
+        zs = z0 + np.linspace(-4, 4, points) * dz
         zs = zs[(zs > PC_LOG_BOUNDS[0]) & (zs < PC_LOG_BOUNDS[1])]
         grid = prob.Pmax * (1.0 + np.exp(zs))
     else:

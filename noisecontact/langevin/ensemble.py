@@ -49,6 +49,7 @@ class Problem:
     time_unit: float  # seconds per model time unit
     k_scale: float  # fastest local rate, 1 / model time unit
     T_pred: float  # predicted mean waiting time, model time units
+    q_barrier: float = 0.0  # barrier top x1 (model coordinate)
     eps: float = 0.0  # underdamped: tau_L / tau0
     ito: float = 0.0
 
@@ -98,13 +99,14 @@ def build_problem(setup, opts, s: float, K: float) -> Problem:
         k_scale = max(k1, kw, _thermal_curvature(c, x1, x2, beta, xw, False))
         T = math.exp(float(contact_log_mfpt(ls, sa, np.array([beta]), setup.absorb_at)[0]))
         if opts.model == "overdamped":
-            return Problem("overdamped", c, x2, b, xw, beta, setup.time_scale, k_scale, T)
+            return Problem("overdamped", c, x2, b, xw, beta, setup.time_scale, k_scale, T, q_barrier=x1)
         eps = setup.tau_L / setup.time_scale
         r = math.sqrt(eps * k1)
         kappa = r / (math.sqrt(0.25 + r * r) + 0.5)
         # energy-diffusion regime (r >> 1) is slower than kramers_moderate: pad by (1 + r)
         T_pred = T * r / kappa * (1.0 + 0.1 * r)
-        return Problem("underdamped", c, x2, b, xw, beta, setup.time_scale, k_scale, T_pred, eps=eps)
+        return Problem("underdamped", c, x2, b, xw, beta, setup.time_scale, k_scale, T_pred, q_barrier=x1,
+                       eps=eps)
     if opts.model == "contact_overdamped":
         from ..rates.contact_mfpt import contact_overdamped_log_mfpt
 
@@ -117,7 +119,7 @@ def build_problem(setup, opts, s: float, K: float) -> Problem:
                                                        ito=bool(ito))[0]))
         qw = 0.5 * xw * xw if math.isfinite(xw) else math.inf
         return Problem("contact_overdamped", c, 0.5 * x2 * x2, 0.5 * b * b, qw, beta_c, tau_c,
-                       k_scale, T, ito=ito)
+                       k_scale, T, q_barrier=0.5 * x1 * x1, ito=ito)
     raise ValueError(f"unknown langevin model {opts.model!r}")
 
 
@@ -144,11 +146,16 @@ def _kernel(problem: Problem, opts):
         return run
     from .steppers import overdamped as od
 
-    step = od.STEPS[(0 if problem.model == "overdamped" else 1, 1 if opts.scheme == "heun" else 0)]
+    model = 0 if problem.model == "overdamped" else 1
+    pair = od.STEPS[(model, 1 if opts.scheme == "heun" else 0)]
+    x_from = math.sqrt(2.0 * problem.q_barrier) if model else problem.q_barrier
+    x_to = 1.0 if math.isfinite(problem.qw) else 100.0 * x_from
 
     def run(state, dt, n_max, n, out_t, out_c):
-        return od.run_batch(step, state, problem.c, problem.ito, problem.q0, problem.b, problem.qw,
-                            problem.beta, dt, n_max, n, opts.crossing_correction, THETA, out_t, out_c)
+        q_hi = od.guard_threshold(problem.c, model, problem.ito / problem.beta, dt, THETA, x_from, x_to)
+        return od.run_batch(pair[0], pair[1], state, problem.c, problem.ito, problem.q0, problem.b, problem.qw,
+                            problem.beta, dt, n_max, n, opts.crossing_correction, THETA, q_hi,
+                            out_t, out_c)
     return run
 
 

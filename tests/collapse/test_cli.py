@@ -285,3 +285,34 @@ def test_single_method_file_needs_no_method_and_ranges_are_reported(capsys, tmp_
     assert rc == 0, err
     assert "method kramers" in txt and "5 loads" in txt and "loads restricted to" in txt
     assert "(P/Pc in [0.3, 0.7])" in txt
+
+
+def test_stochastic_hdf5_is_weighted_and_drops_rows_without_rates(capsys, fig2_results, tmp_path):
+    """A stochastic method's file (rate_stderr present, some rows without events: NaN
+    log_rate) gives a weighted fit that drops and reports those rows."""
+    from noisecontact.methods import COMMON_COLUMNS, Method, MethodResult
+    from noisecontact.store import ResultsWriter
+
+    _, cfg = fig2_results
+    kr = read_results(fig2_results[0]).tables["kramers"]
+    grid = cfg.grid()
+    meth = Method("fake_langevin", None, dict(COMMON_COLUMNS), stochastic=True)
+    rng = np.random.default_rng(0)
+    lr = kr["log_rate"] + 0.05 * rng.standard_normal(kr["log_rate"].size)
+    lr[[3, 77]] = np.nan
+    rate = np.exp(lr)
+    out = tmp_path / "stoch.h5"
+    w = ResultsWriter(out, cfg, grid, [meth])
+    w.commit("fake_langevin", grid.index, MethodResult({"P": kr["P"], "K": kr["K"], "log_rate": lr, "rate": rate,
+                                                        "rate_stderr": 0.05 * rate}))
+    w.finalize()
+    rc, txt, err = run(capsys, "collapse", out, "--prefactor", "per-load", "--bootstrap", "0", "--json")
+    assert rc == 0, err
+    d = json.loads(txt)
+    assert d["weights"].startswith("1/stderr") and d["n_points"] == 238
+    assert any("2 rows with a non-finite log_rate" in n for n in d["data"]["notes"])
+    # same exact slopes as kramers underneath: n within its interval of the noiseless per-load value
+    ref = json.loads(run(capsys, "collapse", fig2_results[0], "--method", "kramers", "--prefactor", "per-load",
+                         "--bootstrap", "0", "--json")[1])["parameters"]["n"]["value"]
+    p = d["parameters"]["n"]
+    assert p["ci_low"] < ref < p["ci_high"]

@@ -50,7 +50,25 @@ _MASK52 = np.uint64(0x000FFFFFFFFFFFFF)
 
 
 def _make_step(model: int, scheme: int):
-    """A jitted step q -> q' specialised (at compile time) to one model and scheme."""
+    """(fast, guarded) jitted steps specialised at compile time to one model and scheme.
+
+    fast(q, z, ...) -> (q_next, q_predictor): the plain scheme, used in the vectorised
+    sweep wherever the guard is inactive (q and the predictor below q_hi).
+    guarded(q, z, ...) -> q_next: the same step with the curvature guard; identical to
+    `fast` wherever dt k <= theta (g = 1 exactly), used for the rare flagged lanes.
+    """
+
+    @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+    def drift(q, c5, c3, c2, c1, cm, ito_beta, qmin):
+        q = max(q, qmin)
+        x = q if model == 0 else math.sqrt(2.0 * q)
+        ix = 1.0 / x
+        ix2 = ix * ix
+        x2 = x * x
+        du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
+        if model == 0:
+            return -du
+        return -du + ito_beta * ix2
 
     @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
     def drift_curv(q, c5, c3, c2, c1, cm, ito_beta, qmin):
@@ -66,7 +84,17 @@ def _make_step(model: int, scheme: int):
         return -du + ito_beta * ix2, d2u * ix + 2.0 * ito_beta * ix2 * ix2
 
     @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-    def step(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
+    def fast(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
+        f = drift(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+        noise = sig * z
+        qn = q + f * dt + noise
+        if scheme == 1:
+            f2 = drift(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
+            return q + 0.5 * (f + f2) * dt + noise, qn
+        return qn, qn
+
+    @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+    def guarded(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
         f, k = drift_curv(q, c5, c3, c2, c1, cm, ito_beta, qmin)
         g = 1.0 / (1.0 + max(0.0, dt * k - theta))
         noise = sig * z
@@ -77,17 +105,33 @@ def _make_step(model: int, scheme: int):
             qn = q + 0.5 * (g * f + g2 * f2) * dt + noise
         return qn
 
-    return step
+    return fast, guarded
 
 
-#: (model, scheme) -> step function; model 0 = x (overdamped), 1 = y (contact_overdamped);
-#: scheme 0 = Euler-Maruyama, 1 = Heun
+#: (model, scheme) -> (fast, guarded); model 0 = x (overdamped), 1 = y
+#: (contact_overdamped); scheme 0 = Euler-Maruyama, 1 = Heun
 STEPS = {(m, s): _make_step(m, s) for m in (0, 1) for s in (0, 1)}
 
 
+def guard_threshold(c, model: int, ito_beta: float, dt: float, theta: float, x_from: float,
+                    x_to: float) -> float:
+    """q_hi: below it (and above the barrier region) dt k(q) < theta, so the guard is
+    inactive and the fast step is exact.  Scans a fine grid from x_from (the barrier top)
+    outward; conservative (returns the last grid point before dt k >= 0.9 theta)."""
+    if not math.isfinite(theta):
+        return math.inf
+    x = np.geomspace(x_from, x_to, 8193)
+    k = 20.0 * c[0] * x**3 + 6.0 * c[1] * x + 2.0 * c[2] + 2.0 * c[4] / x**3
+    if model == 1:
+        k = k / x + 2.0 * ito_beta / x**4
+    bad = np.flatnonzero(dt * k >= 0.9 * theta)
+    xh = x[max(bad[0] - 1, 0)] if bad.size else x_to
+    return float(xh if model == 0 else 0.5 * xh * xh)
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath=_FM)
-def run_batch(step, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
-              out_t, out_cens):
+def run_batch(fast, guarded, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
+              q_hi, out_t, out_cens):
     """Run n_traj trajectories to absorption or censoring; return trajectory-steps done.
 
     state: (4, L) lane generators (advanced in place).  out_t[i] (time units of the
@@ -143,12 +187,12 @@ def run_batch(step, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, t
             raw[l] = r
             x = q[l]
             qo[l] = x
-            xn = step(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+            xn, xp = fast(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig)
             a = age[l] + 1
             age[l] = a
             qq = (x - b) * (xn - b) * inv_ddt
             ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
-            fl = (rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
+            fl = (rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX) | (max(x, xp) > q_hi)
             flag[l] = fl
             nflag += fl
             q[l] = xn
@@ -165,10 +209,14 @@ def run_batch(step, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, t
             r = raw[l]
             idx = np.int64(r & np.uint64(0xFF))
             xo_l = qo[l]
-            if ((r >> np.uint64(9)) & _MASK52) >= KI[idx]:
+            rabs = (r >> np.uint64(9)) & _MASK52
+            if rabs >= KI[idx]:
                 z = _normal_finish(state, l, r)
-                q[l] = step(xo_l, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
-            xn = q[l]
+            else:
+                z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64((r >> np.uint64(8)) & np.uint64(1))))
+            # the guarded step equals the fast one wherever the guard is inactive
+            xn = guarded(xo_l, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+            q[l] = xn
             if (qw - xo_l) * (qw - xn) * inv_ddt < QMAX:
                 # exact reflection for a constant drift over the step (Skorokhod map of
                 # the free path): X = Y - max(0, M - qw), M the maximum of the Brownian

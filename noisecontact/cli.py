@@ -86,6 +86,8 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
             total += float(np.sum(cost))
             click.echo(f"method   {method.name:<18} {len(rows)} rows, est. {np.sum(cost):.3g} CPU-s"
                        f"  ({method.description})")
+            for line in getattr(sys.modules.get(method.run.__module__), "dry_run_lines", lambda c, r: [])(config, rows):
+                click.echo(f"         {line}")
         click.echo(f"estimate {total:.3g} CPU-s, ~{total / w:.3g} s wall on {w} worker(s)")
         click.echo(f"output   {out} (not written: dry run)")
         return

@@ -27,6 +27,22 @@ def _attr(h5, key, default=None):
     return _decode(h5.attrs.get(key, default))
 
 
+def _missing_shards(ref, assignments, missing) -> str:
+    """' = shards 1, 4 of 8' when the parts are shards (recomputed from the stored config)."""
+    if len(assignments) != 1:
+        return ""
+    try:
+        from .config import parse_config
+        from .sweep.shard import assign, row_costs
+
+        (count, _), = assignments
+        cfg = parse_config(_attr(ref, "config"))
+        owners = sorted(set(assign(row_costs(cfg), int(count))[np.asarray(missing)].tolist()))
+        return f" = the rows of shard{'s' if len(owners) > 1 else ''} {', '.join(map(str, owners))} of {count}"
+    except Exception:  # noqa: BLE001 - only a hint
+        return ""
+
+
 def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = False, log=None) -> dict:
     """Merge result files `parts` into `out`.  Returns a summary dict.  InputError on bad input."""
     from .store import (MethodData, _fill_for, _str_array, describe_rows, merge_column_dtype,
@@ -110,7 +126,8 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
             missing = sorted(set(np.flatnonzero(~np.logical_and.reduce([done_by[m] for m in method_names])).tolist()))
             if missing and not allow_partial:
                 raise InputError(f"merge: {len(missing)} of {n_rows} rows missing from the parts: "
-                                 f"{describe_rows(missing)} (run the missing shards, or --allow-partial)")
+                                 f"{describe_rows(missing)}{_missing_shards(ref, assignments, missing)} "
+                                 "(run the missing shards, or --allow-partial)")
             methods = []
             all_warnings = set()
             for h5 in files:
@@ -151,7 +168,7 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
                 ragged_rows[k].sort()
 
             def fetch(rname, m, row):
-                return files[where[(rname, m, row)]][f"{rname}/{m}/{row}"][...]
+                return files[where[(rname, m, row)]][f"{rname}/{m}/{row}"]
 
             attrs = {k: ref.attrs[k] for k in ("format", "format_version", "noisecontact_version", "config",
                                                 "config_sha256", "name", "system", "seed", "n_rows")}

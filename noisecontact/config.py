@@ -261,6 +261,7 @@ SYSTEM_MODULES: dict[str, str] = {
 #: section name -> module that calls register_section(name, parser) on import
 SECTION_MODULES: dict[str, str] = {
     "langevin": "noisecontact.langevin.options",
+    "ams": "noisecontact.langevin.ams",
 }
 
 # parser(raw_config_mapping, methods) -> setup object with .grid(), .describe(), .system

@@ -101,6 +101,8 @@ _METHOD_MODULES: dict[str, str] = {
     "fibril_bundle": "noisecontact.systems.fibrils",
     "langevin": "noisecontact.langevin.method",
     "mfpt_contact": "noisecontact.rates.contact_mfpt",
+    "ams": "noisecontact.langevin.ams",
+    "auto": "noisecontact.rates.auto",
 }
 
 

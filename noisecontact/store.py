@@ -115,7 +115,8 @@ def write_results(path, *, attrs: dict, grid: dict, grid_attrs: dict, constants:
     """Write a complete results file at `path` (a temporary name), flush and fsync it.
 
     grid: name -> (values, units).  ragged_rows: (ragged name, method) -> sorted rows;
-    fetch_ragged(name, method, row) -> array.  Datasets are created in a fixed order
+    fetch_ragged(name, method, row) -> array, or an h5py Dataset of a results file
+    (written by this function, so with the same filters and chunks) copied verbatim.  Datasets are created in a fixed order
     from the data alone, so equal data gives equal datasets.
     """
     path = Path(path)
@@ -148,7 +149,11 @@ def write_results(path, *, attrs: dict, grid: dict, grid_attrs: dict, constants:
         for (rname, method) in sorted(ragged_rows):
             rg = h5.require_group(rname).require_group(method)
             for row in ragged_rows[(rname, method)]:
-                arr = np.asarray(fetch_ragged(rname, method, row))
+                arr = fetch_ragged(rname, method, row)
+                if isinstance(arr, h5py.Dataset):  # from another results file (merge):
+                    rg.copy(arr, rg, name=str(int(row)))  # raw chunk copy, no recompression
+                    continue
+                arr = np.asarray(arr)
                 if arr.size:
                     rg.create_dataset(str(int(row)), data=arr, compression="gzip", compression_opts=4,
                                       shuffle=True)
@@ -245,17 +250,22 @@ class ResultsWriter:
         if exists and resume and not overwrite:
             self.journal = Journal(self.journal_dir)
             self._check_header(self.journal.header())
+            self._lock = self.journal.lock()
             self._load_journal()
             self.partial.unlink(missing_ok=True)  # a half-assembled file from a kill at the very end
         elif (exists or self.partial.exists()) and not overwrite:
+            if exists:
+                os.close(Journal(self.journal_dir).lock())  # a running sweep: say so, not "interrupted"
             raise InputError(f"{self.journal_dir if exists else self.partial} holds an interrupted run; "
                              "pass --resume to continue it or --overwrite to discard it")
         else:
             if exists:
+                os.close(Journal(self.journal_dir).lock())  # never delete a running sweep's journal
                 shutil.rmtree(self.journal_dir)
             self.partial.unlink(missing_ok=True)
             self.partial.parent.mkdir(parents=True, exist_ok=True)
             self.journal = Journal.create(self.journal_dir, self.header)
+            self._lock = self.journal.lock()
 
     # ------------------------------------------------------------------------------
     def _check_header(self, old: dict) -> None:
@@ -408,15 +418,24 @@ class ResultsWriter:
         self._assemble(self.partial)
         publish(self.partial, self.path)
         shutil.rmtree(self.journal_dir, ignore_errors=True)
+        self._unlock()
         return self.path
+
+    def _unlock(self) -> None:
+        fd = getattr(self, "_lock", None)
+        if fd is not None:
+            os.close(fd)
+            self._lock = None
 
     def abandon(self) -> None:
         """Delete the journal and any partial file (a failed run leaves nothing behind)."""
         shutil.rmtree(self.journal_dir, ignore_errors=True)
         self.partial.unlink(missing_ok=True)
+        self._unlock()
 
     def close(self) -> None:
-        """Nothing to flush: every commit is already durable."""
+        """Nothing to flush: every commit is already durable; releases the journal lock."""
+        self._unlock()
 
 
 # ----------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ dt is given as dt * k (k the fastest local rate: dt auto uses 0.05 for Heun).  A
 table checks the bias at the auto dt and at 2x it for all three geometries.
 
 Prints markdown tables; writes a plot (time vs |error|) to --plot (default
-bench_accuracy.png).  Usage: python scripts/bench_accuracy.py [--quick]
+bench_accuracy.png).  Usage: python scripts/bench_accuracy.py [--full]
 """
 from __future__ import annotations
 
@@ -57,11 +57,13 @@ def measure(cfg, kdt, n, correct, scheme, seed):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="smaller grid (for a smoke run)")
+    ap.add_argument("--full", action="store_true",
+                    help="add 1e5-trajectory runs and 3e4 per geometry (about 2.5 CPU minutes; "
+                         "the default grid takes ~30 CPU seconds)")
     ap.add_argument("--plot", default="bench_accuracy.png")
     args = ap.parse_args(argv)
     kdts = (0.05, 0.1, 0.2, 0.4)
-    sizes = (1000, 10000) if args.quick else (1000, 10000, 100000)
+    sizes = (1000, 10000, 100000) if args.full else (1000, 10000)
     # warm-up: compile or load the cached kernels
     measure(_config("sphere", 0.5), 0.4, 64, True, "heun", 0)
     measure(_config("sphere", 0.5), 0.4, 64, True, "euler", 0)
@@ -86,7 +88,7 @@ def main(argv=None):
     print("\n## bias at dt auto (dt k = 0.05) and 2x, Heun + crossing correction, all geometries\n")
     print("| geometry | P/Pc | barrier/kT | dt k | trajectories | rate - exact | std. err. |")
     print("|---|---:|---:|---:|---:|---:|---:|")
-    n = 10000 if args.quick else 30000
+    n = 30000 if args.full else 10000
     for geo in GEOS:
         for s, bkt in ((0.3, 3.0), (0.8, 6.0)):
             cfg = _config(geo, 0.5, bkt=bkt, s=s)

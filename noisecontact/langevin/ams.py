@@ -51,9 +51,11 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..config import check_keys, join, read_float, read_int, register_section
+from ..config import check_keys, join, read_choice, read_float, read_int, register_section
 from ..contact.base import reduced_energy
 from ..errors import ConfigError
+from ..methods import COMMON_COLUMNS, Method, MethodResult, register
+from ..rates.common import contact_scales, rate_columns
 from . import rng
 from .rng import next_double, normal
 from .steppers import overdamped as od
@@ -62,6 +64,10 @@ from .steppers import underdamped as ud
 AMS_ID = 0x616D7331  # "ams1"
 _FM = {"contract", "arcp", "nsz", "afn", "reassoc"}
 QMAX = od.QMAX
+#: the engine's guarded overdamped steps as module globals (so the kernels below cache):
+#: _S<model><scheme>, model 0 = x, 1 = y; scheme 0 = Euler, 1 = Heun.  Kernel argument
+#: `step` selects one: step = 2 * model + scheme.
+_S00, _S01, _S10, _S11 = (od.STEPS[(m, sc)][1] for m in (0, 1) for sc in (0, 1))
 
 # ----------------------------------------------------------------------------------
 # options: the `ams:` section
@@ -76,7 +82,8 @@ class AMSOptions:
     run; min_replicas / max_replicas: replica count bounds; region_kT / interface_kT:
     A and Sigma as energies above the well in kT_eff (clipped to at most 0.25 / 0.5 of
     the well-to-barrier distance); target_rel_error and max_steps default to the
-    `langevin:` values.
+    `langevin:` values; score: auto (energy for underdamped, position otherwise) |
+    position | energy (underdamped only).
     """
 
     particles: int = 100
@@ -88,6 +95,7 @@ class AMSOptions:
     interface_kT: float = 2.0
     target_rel_error: float | None = None
     max_steps: float | None = None
+    score: str = "auto"
 
     def describe(self) -> dict:
         return {k: ("langevin" if v is None else v) for k, v in self.__dict__.items()}
@@ -112,6 +120,8 @@ def parse_ams(raw, path: str = "ams") -> AMSOptions:
     if raw.get("max_steps") is not None:
         kw["max_steps"] = read_float(raw["max_steps"], join(path, "max_steps"), low=1e3, high=1e15,
                                      low_open=False, high_open=False)
+    if "score" in raw:
+        kw["score"] = read_choice(raw["score"], join(path, "score"), ("auto", "position", "energy"))
     o = AMSOptions(**kw)
     if o.kill >= o.particles:
         raise ConfigError(join(path, "kill"), f"{o.kill} must be smaller than ams.particles = {o.particles}")
@@ -134,20 +144,56 @@ register_section("ams", parse_ams)
 
 _P_C, _P_ITO, _P_QMIN, _P_DT, _P_SIG, _P_TH, _P_QW, _P_B, _P_IDD, _P_BR = 0, 5, 6, 7, 8, 9, 10, 11, 12, 13
 _P_HK, _P_H2E, _P_HH, _P_CFR, _P_SV, _P_VTH = 14, 15, 16, 17, 18, 19
-_NPRM = 20
+_P_ES, _P_U2, _P_DU, _P_X1, _P_EPS, _P_ZB = 20, 21, 22, 23, 24, 25
+_NPRM = 26
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=_FM)
+def _score(q, v, prm, q0, den):
+    """Reaction coordinate in [0, 1]: position (q0 - q) / (q0 - b); with the energy score
+    (underdamped, prm[_P_ES] = 1), on the well side x >= x1 it is z_b min(1, (H - u2) /
+    du), H = u(x) + eps v^2 / 2 the mechanical energy and z_b the position score of the
+    barrier top, so that slow energy diffusion (weak friction) is what the levels track."""
+    sp = (q0 - q) / den
+    if prm[_P_ES] == 0.0 or q < prm[_P_X1]:
+        return sp
+    x = q
+    u = prm[0] * x**5 + prm[1] * x**3 + prm[2] * x * x + prm[3] * x + prm[4] / x
+    e = (u + 0.5 * prm[_P_EPS] * v * v - prm[_P_U2]) / prm[_P_DU]
+    return prm[_P_ZB] * min(1.0, max(0.0, e))
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=_FM)
 def _one_step(fam, step, q, v, st, prm):
+    """Family 0: the engine's guarded overdamped step (`steppers.overdamped.STEPS[..][1]`,
+    identical to its fast step wherever the guard is inactive), then the engine's exact
+    reflection at a wall (Lepingle) and Brownian-bridge absorption, in the same order
+    as the slow path of `steppers.overdamped.run_batch`.  Family 1: BAOAB
+    (`steppers.underdamped._step`), absorbed when x <= b."""
     z = normal(st, 0)
     c5, c3, c2, c1, cm = prm[0], prm[1], prm[2], prm[3], prm[4]
     b = prm[_P_B]
     if fam == 0:
-        qn = step(q, z, c5, c3, c2, c1, cm, prm[_P_ITO], prm[_P_QMIN], prm[_P_DT], prm[_P_SIG],
-                  prm[_P_TH], prm[_P_QW])
+        qw = prm[_P_QW]
+        idd = prm[_P_IDD]
+        sig = prm[_P_SIG]
+        ito, qmin, dt, th = prm[_P_ITO], prm[_P_QMIN], prm[_P_DT], prm[_P_TH]
+        if step == 1:
+            qn = _S01(q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+        elif step == 3:
+            qn = _S11(q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+        elif step == 0:
+            qn = _S00(q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+        else:
+            qn = _S10(q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+        if (qw - q) * (qw - qn) * idd < QMAX:
+            u = next_double(st, 0)
+            d = qn - q
+            mm = 0.5 * (q + qn + math.sqrt(d * d - 2.0 * sig * sig * math.log1p(-u)))
+            qn = qn - max(0.0, mm - qw)
         hit = qn <= b
         if not hit and prm[_P_BR] != 0.0:
-            qq = (q - b) * (qn - b) * prm[_P_IDD]
+            qq = (q - b) * (qn - b) * idd
             if qq < QMAX:
                 hit = next_double(st, 0) < math.exp(-qq)
         return qn, 0.0, hit
@@ -191,7 +237,7 @@ def flux_run(fam, step, prm, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, 
             phase = 0
             t = 0
             continue
-        sc = (q0 - q) / den
+        sc = _score(q, v, prm, q0, den)
         if sc <= zA:
             in_a = True
         elif in_a and sc >= z1:
@@ -243,7 +289,7 @@ def _simulate(i, fam, step, prm, q0, den, zA, st, rq, rv, rs, ra, nrec, mx, max_
             nrec[i] = j + 1
             mx[i] = 1.0
             return n, 0
-        sc = (q0 - q) / den
+        sc = _score(q, v, prm, q0, den)
         if sc > m:
             if sc >= 1.0:  # rounding at b: absorbed
                 sc = 1.0
@@ -281,7 +327,7 @@ def ams_run(fam, step, prm, q0, zA, N, k, ent_q, ent_v, n_ent, max_steps, max_it
         q = ent_q[e]
         rq[i, 0] = q
         rv[i, 0] = ent_v[e]
-        rs[i, 0] = (q0 - q) / den
+        rs[i, 0] = _score(q, ent_v[e], prm, q0, den)
         ra[i, 0] = 0
         nrec[i] = 1
         n, code = _simulate(i, fam, step, prm, q0, den, zA, st, rq, rv, rs, ra, nrec, mx,
@@ -365,7 +411,7 @@ def _family(model: str) -> int:
                                         "(supported: overdamped, underdamped, contact_overdamped)")
 
 
-def _params(problem, opts, dt: float) -> tuple[np.ndarray, object, int]:
+def _params(problem, opts, dt: float, score: str = "position", landscape=None, s: float = 0.0):
     from .ensemble import THETA
 
     fam = _family(problem.model)
@@ -380,7 +426,7 @@ def _params(problem, opts, dt: float) -> tuple[np.ndarray, object, int]:
     prm[_P_B] = problem.b
     prm[_P_IDD] = problem.beta / dt
     prm[_P_BR] = 1.0 if (fam == 0 and opts.crossing_correction) else 0.0
-    step = od.STEPS[(0 if problem.model == "overdamped" else 1, 1 if opts.scheme == "heun" else 0)]
+    step = 2 * (0 if problem.model == "overdamped" else 1) + (1 if opts.scheme == "heun" else 0)
     if fam == 1:
         eps = problem.eps
         cfr = math.exp(-dt / eps)
@@ -390,7 +436,16 @@ def _params(problem, opts, dt: float) -> tuple[np.ndarray, object, int]:
         prm[_P_CFR] = cfr
         prm[_P_SV] = math.sqrt(max(0.0, 1.0 - cfr * cfr) / (problem.beta * eps))
         prm[_P_VTH] = math.sqrt(1.0 / (problem.beta * eps))
-        step = od.STEPS[(0, 1)]  # typed placeholder, unused by family 1
+        if score == "energy":
+            eq = landscape.equilibria(np.array([s]))
+            x1, x2 = float(eq.x1[0]), float(eq.x2[0])
+            u2 = float(reduced_energy(problem.c, x2))
+            prm[_P_ES] = 1.0
+            prm[_P_U2] = u2
+            prm[_P_DU] = float(reduced_energy(problem.c, x1)) - u2
+            prm[_P_X1] = x1
+            prm[_P_EPS] = eps
+            prm[_P_ZB] = (problem.q0 - x1) / (problem.q0 - problem.b)
     return prm, step, fam
 
 
@@ -421,6 +476,11 @@ def score_levels(problem, s: float, landscape, aopts: AMSOptions) -> tuple[float
         return 0.5 * (lo + hi)
 
     zb = z_of(x1)
+    if problem.model == "underdamped" and aopts.score != "position":
+        bdu = problem.beta * (float(reduced_energy(c, x1)) - u2)
+        zA = zb * min(aopts.region_kT / bdu, 0.25)
+        z1 = zb * min(aopts.interface_kT / bdu, 0.5)
+        return zA, max(z1, 1.5 * zA)
     zA = min(z_of(x_at(aopts.region_kT)), 0.25 * zb)
     z1 = min(z_of(x_at(aopts.interface_kT)), 0.5 * zb)
     return zA, max(z1, 1.5 * zA)
@@ -511,7 +571,10 @@ def prepare(setup, lopts, aopts, s: float, K: float) -> RowSetup:
     problem = build_problem(setup, lopts, float(s), float(K))
     _family(problem.model)
     dt = choose_dt(problem, lopts)
-    prm, step, fam = _params(problem, lopts, dt)
+    if aopts.score == "energy" and problem.model != "underdamped":
+        raise ConfigError("ams.score", f"'energy' needs langevin.model: underdamped (got {problem.model!r})")
+    score = "energy" if (problem.model == "underdamped" and aopts.score != "position") else "position"
+    prm, step, fam = _params(problem, lopts, dt, score, setup.landscape, float(s))
     zA, z1 = score_levels(problem, float(s), setup.landscape, aopts)
     return RowSetup(problem, dt, zA, z1, fam, prm, step)
 
@@ -524,33 +587,41 @@ def run_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: float
     budget = aopts.max_steps if aopts.max_steps is not None else lopts.max_steps
     reps: list[dict] = []
     steps = 0.0
-    se = math.inf
-    log_T = math.inf
     stop = ""
-    while True:
-        ss = np.random.SeedSequence([AMS_ID, int(row_index), len(reps), int(seed)])
-        rep = _replica(rs.fam, rs.step, rs.prm, rs.problem.q0, rs.zA, rs.z1, aopts,
-                       max(budget - steps, 1e3), ss)
-        reps.append(rep)
-        steps += rep["flux_steps"] + rep["ams_steps"]
-        if rep["code"] == 2 or rep["truncated"]:
-            stop = "max_steps"
-            break
-        if len(reps) >= aopts.min_replicas:
-            log_T = _pooled_log_T(reps, rs.dt)
-            se = _jackknife_se(reps, rs.dt, log_T)
-            if se <= target:
-                stop = "target"
+    # Two-stage design (a pilot of min_replicas, then the number the pilot's per-replica
+    # variance asks for; at most 3 extensions): stopping at the first replica whose
+    # running error estimate dips below the target would bias the reported error low.
+    goal = aopts.min_replicas
+    stages = 0
+    while not stop:
+        while len(reps) < goal:
+            ss = np.random.SeedSequence([AMS_ID, int(row_index), len(reps), int(seed)])
+            rep = _replica(rs.fam, rs.step, rs.prm, rs.problem.q0, rs.zA, rs.z1, aopts,
+                           max(budget - steps, 1e3), ss)
+            reps.append(rep)
+            steps += rep["flux_steps"] + rep["ams_steps"]
+            if rep["code"] == 2 or rep["truncated"] or steps >= budget:
+                stop = "max_steps"
                 break
+            if time.perf_counter() - wall0 >= lopts.max_wall_s:
+                stop = "max_wall_s"
+                break
+        if stop:
+            break
+        log_T = _pooled_log_T(reps, rs.dt)
+        se = _jackknife_se(reps, rs.dt, log_T)
+        if se <= target:
+            stop = "target"
+            break
         if len(reps) >= aopts.max_replicas:
             stop = "max_replicas"
             break
-        if steps >= budget:
-            stop = "max_steps"
+        if stages >= 3:
+            stop = "stages"
             break
-        if time.perf_counter() - wall0 >= lopts.max_wall_s:
-            stop = "max_wall_s"
-            break
+        stages += 1
+        need = len(reps) * (se / target) ** 2 * 1.1 if math.isfinite(se) else 4 * len(reps)
+        goal = int(min(aopts.max_replicas, max(len(reps) + 2, math.ceil(need))))
     ok = [r for r in reps if r["code"] == 0 and not r["truncated"]]
     if len(ok) >= 2:
         log_T = _pooled_log_T(ok, rs.dt)
@@ -595,3 +666,91 @@ def expected_steps(setup, lopts, aopts, s: float, K: float, target: float) -> fl
     relvar = 2.0 / aopts.flux_cycles + 1.5 * (1.0 + ln_inv_p) / aopts.particles
     reps = max(aopts.min_replicas, relvar / target**2)
     return per_rep * reps
+
+
+# ----------------------------------------------------------------------------------
+# method: ams
+
+EXTRA_COLUMNS = {
+    "log_rate_stderr": "1",
+    "rate_ci_low": "1/s",
+    "rate_ci_high": "1/s",
+    "log_p_reach": "1",
+    "cycle_time": "s",
+    "n_replicas": "1",
+    "n_particles": "1",
+    "n_levels": "1",
+    "n_steps": "1",
+    "dt": "s",
+    "k_dt": "1",
+    "z_region": "1",
+    "z_interface": "1",
+    "bias_bound": "1",
+    "wall_time": "s",
+    "stop_reason": "",
+}
+COLUMNS = {**COMMON_COLUMNS, **EXTRA_COLUMNS}
+_INT = ("n_replicas", "n_particles", "n_steps")
+
+
+def rows_to_columns(config, rows, per_row: list[dict]) -> tuple[dict, list[str]]:
+    """MethodResult columns (and warnings) from per-row `run_row` dicts."""
+    _du, _beta, _k1, _k2, columns = contact_scales(config.setup, rows)
+    log_rate = np.array([r["log_rate"] for r in per_row], dtype=float)
+    se = np.array([r["log_rate_stderr"] for r in per_row], dtype=float)
+    cols = rate_columns(log_rate)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        cols["rate_stderr"] = cols["rate"] * se
+        columns["rate_ci_low"] = np.exp(log_rate - 1.959963984540054 * se)
+        columns["rate_ci_high"] = np.exp(log_rate + 1.959963984540054 * se)
+    columns.update(cols)
+    for name in EXTRA_COLUMNS:
+        if name in ("rate_ci_low", "rate_ci_high"):
+            continue
+        vals = [r[name] for r in per_row]
+        if name == "stop_reason":
+            columns[name] = np.array([v.encode() for v in vals], dtype="S20")
+        elif name in _INT:
+            columns[name] = np.array(vals, dtype=np.int64)
+        else:
+            columns[name] = np.array(vals, dtype=float)
+    warnings = []
+    for i, r in zip(rows.index, per_row):
+        if not math.isfinite(r["log_rate"]):
+            warnings.append(f"ams: row {i}: no estimate (stop_reason {r['stop_reason']}); rate is NaN")
+        elif r["stop_reason"] != "target":
+            warnings.append(f"ams: row {i}: stopped by {r['stop_reason']} at relative stderr "
+                            f"{r['log_rate_stderr']:.3g} (target not reached)")
+    return columns, warnings
+
+
+def run_ams(config, rows) -> MethodResult:
+    lopts = config.section("langevin")
+    aopts = config.section("ams")
+    per_row = [run_row(config.setup, lopts, aopts, config.seed, int(i), float(s), float(K))
+               for i, s, K in zip(rows.index, rows.reduced_load, rows.K)]
+    columns, warnings = rows_to_columns(config, rows, per_row)
+    return MethodResult(columns, warnings=warnings)
+
+
+#: measured AMS throughput (steps per CPU-second, scalar kernel; scripts/bench_rare.py)
+STEPS_PER_CPU_S = 2.0e7
+
+
+def _cost(config, rows):
+    lopts = config.section("langevin")
+    aopts = config.section("ams")
+    target = aopts.target_rel_error if aopts.target_rel_error is not None else lopts.target_rel_error
+    out = np.empty(len(rows))
+    for j, (s, K) in enumerate(zip(rows.reduced_load, rows.K)):
+        try:
+            out[j] = expected_steps(config.setup, lopts, aopts, float(s), float(K), target) / STEPS_PER_CPU_S
+        except Exception:  # noqa: BLE001 - a cost estimate must never fail a dry run
+            out[j] = 1.0
+    return out
+
+
+register(Method("ams", run_ams, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
+                sections=("langevin", "ams"),
+                description="rare-event rate by adaptive multilevel splitting on the Langevin "
+                            "steppers (flux x AMS probability), stderr from replicas"))

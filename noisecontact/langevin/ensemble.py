@@ -50,8 +50,9 @@ class Problem:
     k_scale: float  # fastest local rate, 1 / model time unit
     T_pred: float  # predicted mean waiting time, model time units
     q_barrier: float = 0.0  # barrier top x1 (model coordinate)
-    eps: float = 0.0  # underdamped: tau_L / tau0
+    eps: float = 0.0  # underdamped: tau_L / tau0; contact: eps_c = m U_b / (Pc^2 tau_c^2)
     ito: float = 0.0
+    e: np.ndarray | None = None  # contact: dc/ds (the compliance delta = -(U_b/Pc) du/ds)
 
 
 def _thermal_curvature(c, x1, x2, beta, x_wall, in_y: bool) -> float:
@@ -120,16 +121,45 @@ def build_problem(setup, opts, s: float, K: float) -> Problem:
         qw = 0.5 * xw * xw if math.isfinite(xw) else math.inf
         return Problem("contact_overdamped", c, 0.5 * x2 * x2, 0.5 * b * b, qw, beta_c, tau_c,
                        k_scale, T, q_barrier=0.5 * x1 * x1, ito=ito)
+    if opts.model == "contact":
+        from ..rates.contact_mfpt import contact_overdamped_log_mfpt
+
+        beta_c, tau_c = contact_overdamped_scales(setup, opts, K)
+        beta_c = float(beta_c)
+        h = 1e-6
+        e = (ls.coefficients(np.array([s + h]))[0] - ls.coefficients(np.array([s - h]))[0]) / (2 * h)
+        eps_c = setup.m * ls.energy_scale / (ls.critical_load**2 * tau_c**2)
+        x_hi = xw if math.isfinite(xw) else _thermal_edge(c, x2, beta_c)
+        xs = np.linspace(x1, x_hi, 257)
+        d = sum(p * e[i] * xs ** (p - 1) for i, p in enumerate((5, 3, 2, 1, -1)))
+        mu = eps_c * d * d
+        kk = np.abs(reduced_curvature(c, xs))
+        tmin = float(np.min(np.minimum(mu / xs, np.sqrt(mu / np.maximum(kk, 1e-300)))))
+        T = math.exp(float(contact_overdamped_log_mfpt(ls, sa, np.array([beta_c]), setup.absorb_at)[0]))
+        return Problem("contact", c, x2, b, xw, beta_c, tau_c, 1.0 / tmin, 3.0 * T, q_barrier=x1,
+                       eps=eps_c, e=e)
     raise ValueError(f"unknown langevin model {opts.model!r}")
+
+
+def _thermal_edge(c, x2, beta) -> float:
+    u2 = float(reduced_energy(c, x2))
+    hi = x2 + 0.05
+    for _ in range(200):
+        if beta * (float(reduced_energy(c, hi)) - u2) >= 3.0:
+            break
+        hi = x2 + 1.5 * (hi - x2)
+    return hi
 
 
 def choose_dt(problem: Problem, opts) -> float:
     """Time step in model units (explicit opts.dt is in seconds)."""
     if opts.dt is not None:
         return opts.dt / problem.time_unit
-    scheme = "baoab" if problem.model == "underdamped" else opts.scheme
+    scheme = "baoab" if problem.model in ("underdamped", "contact") else opts.scheme
     kdt = KDT[scheme] * math.sqrt(opts.max_bias / 0.005) if scheme != "euler" else KDT["euler"] * opts.max_bias / 0.005
     kdt = min(kdt, 0.2 if scheme != "euler" else 0.1)
+    if problem.model == "contact":
+        return kdt / problem.k_scale  # k_scale = 1 / min(mu/x, 1/omega) over the well
     if problem.model == "underdamped":
         omega = math.sqrt(problem.k_scale / problem.eps)
         return kdt * min(problem.eps * 2.0, 1.0 / omega)
@@ -137,6 +167,13 @@ def choose_dt(problem: Problem, opts) -> float:
 
 
 def _kernel(problem: Problem, opts):
+    if problem.model == "contact":
+        from .steppers import contact as ct
+
+        def run(state, dt, n_max, n, out_t, out_c):
+            return ct.run_batch(state, problem.c, problem.e, problem.q0, problem.b, problem.qw, problem.beta,
+                                problem.eps, dt, n_max, n, THETA, out_t, out_c)
+        return run
     if problem.model == "underdamped":
         from .steppers import underdamped as ud
 
@@ -219,7 +256,7 @@ def run_row(setup, opts, seed: int, row_index: int, s: float, K: float) -> dict:
                exp_test_z=z, exp_test_pvalue=p, dt=dt * problem.time_unit, n_steps=steps,
                t_max=t_max * problem.time_unit, stop_reason=stop, bias_bound=opts.max_bias,
                wall_time=time.perf_counter() - wall0, k_dt=dt * problem.k_scale,
-               exact_mean=problem.T_pred * problem.time_unit if problem.model != "underdamped" else math.nan)
+               exact_mean=problem.T_pred * problem.time_unit if "overdamped" in problem.model else math.nan)
     out["waiting_times"] = _structured(t, cflag)
     return out
 

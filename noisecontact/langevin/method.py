@@ -72,8 +72,12 @@ def run_langevin(config, rows) -> MethodResult:
     return MethodResult(columns, ragged=ragged, warnings=warnings)
 
 
+#: measured trajectory-steps per CPU second of each kernel (scripts/bench_langevin.py)
+_SPEED = {"overdamped": 2.0e8, "contact_overdamped": 1.5e8, "underdamped": 6e7, "contact": 6e6}
+
+
 def _cost(config, rows):
-    """Rough CPU seconds per row: steps to the target at ~2e8 steps/s."""
+    """Rough CPU seconds per row: steps to the target at the measured kernel speeds."""
     from .ensemble import build_problem, choose_dt
 
     opts = config.section("langevin")
@@ -82,8 +86,8 @@ def _cost(config, rows):
         try:
             p = build_problem(config.setup, opts, float(s), float(K))
             n = min(opts.max_trajectories, 1.0 / opts.target_rel_error**2)
-            steps = min(n * min(p.T_pred, 50 * p.T_pred) / choose_dt(p, opts), opts.max_steps)
-            out[j] = steps / 2e8
+            steps = min(n * p.T_pred / choose_dt(p, opts), opts.max_steps)
+            out[j] = steps / _SPEED.get(p.model, 1e8)
         except Exception:  # noqa: BLE001 - a cost estimate must never fail a dry run
             out[j] = 1.0
     return out
@@ -92,4 +96,4 @@ def _cost(config, rows):
 register(Method("langevin", run_langevin, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
                 sections=("langevin",),
                 description="Langevin first-passage ensembles (overdamped, underdamped BAOAB, "
-                            "contact_overdamped), censored-MLE rate with exact CI"))
+                            "contact A4, contact_overdamped), censored-MLE rate with exact CI"))

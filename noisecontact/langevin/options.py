@@ -1,7 +1,7 @@
 """The `langevin:` config section (parsed strictly; every error names its key).
 
     langevin:
-      model: overdamped          # overdamped | underdamped | contact_overdamped
+      model: overdamped          # overdamped | underdamped | contact | contact_overdamped
       scheme: heun               # heun | euler (overdamped models; underdamped uses BAOAB)
       dt: auto                   # auto, or a step in seconds
       max_bias: 0.005            # time-discretisation bias bound used by dt: auto
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from ..config import check_keys, join, read_bool, read_choice, read_float, read_int, register_section
 from ..errors import ConfigError
 
-MODELS = ("overdamped", "underdamped", "contact_overdamped")
+MODELS = ("overdamped", "underdamped", "contact", "contact_overdamped")
 SCHEMES = ("heun", "euler")
 
 

@@ -19,7 +19,12 @@ integrals, evaluated here in log space (no overflow at any barrier) on panels th
 equidistribute a monitor (phi changes by at most ~3 per panel; the quadratic and cubic
 widths of phi at its extrema span a panel), each with 16 Chebyshev-Lobatto nodes (the
 same spectral integration matrices as `rates.mfpt`).  The work grows like the total
-variation of phi over a period, 2 Delta V / kT + f.  Relative accuracy is better
+variation of phi over a period, ~2 U_b / kT + f: ~100 panels at moderate
+barriers, ~4e4 (0.2 s) at U_b / kT_eff = 4e4 (40 kT at F/Fc = 0.99).  Points needing more
+than HARD_PANELS = 3e5 panels (U_b / kT_eff + F lambda / kT_eff beyond ~1e6: a nearly
+deterministic slide) raise ValueError rather than return an unverified number (relaxing
+the resolution in the steep stretches was tried and is not safe: e^{phi(x)} times an
+under-resolved running integral overflows by the e-folds per panel).  Relative accuracy is better
 than 1e-9 from free drift to barriers of hundreds of kT_eff (tests compare with a direct
 double integral and with high-precision mpmath quadrature).
 
@@ -40,6 +45,7 @@ from .mfpt import _S, _T, _W
 
 NODES_AUX = 2048  # auxiliary grid on which the panel layout is equidistributed
 MAX_NODES = 1 << 22  # nodes evaluated at once (memory bound of a vectorised block)
+HARD_PANELS = 3e5  # beyond: ValueError (nearly deterministic sliding, kT_eff << U_b)
 
 _SP = _W[None, :] - _S  # (_SP f)_i = int_{-1}^{t_i} f (prefix within a panel)
 _LOG_W = np.log(_W)
@@ -47,6 +53,14 @@ _LOG_W = np.log(_W)
 
 def _phi(b, f, x):
     return 0.5 * b * np.sin(2.0 * math.pi * x) - f * x
+
+
+def _barrier(b, f):
+    """Delta V / kT_eff = b (sin theta - s theta), 0 at or beyond Fc."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(b > 0, f / (np.pi * np.maximum(b, 1e-300)), np.inf)
+    th = np.arccos(np.clip(np.where(s < 1.0, s, 1.0), -1.0, 1.0))
+    return np.where(s < 1.0, b * (np.sin(th) - np.cos(th) * th), 0.0)
 
 
 def _window_start(b, f):
@@ -67,12 +81,27 @@ def _monitor(b, f, x):
     return 4.0 + d1 / 3.0 + np.sqrt(d2) / 1.5 + np.cbrt(d3) / 1.5
 
 
+def panels_needed(b, f) -> np.ndarray:
+    """Panels the quadrature uses per point (drift_exact refuses more than HARD_PANELS)."""
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    f = np.atleast_1d(np.asarray(f, dtype=float))
+    b, f = np.broadcast_arrays(b, f)
+    x = _window_start(b, f)[..., None] + np.linspace(0.0, 1.0, NODES_AUX)
+    return np.mean(_monitor(b[..., None], f[..., None], x), axis=-1)
+
+
 def _layouts(b, f):
     """Breakpoints of one window [a, a + 1] per point, equidistributing `_monitor`."""
     a = _window_start(b, f)
     u = np.linspace(0.0, 1.0, NODES_AUX)
     x = a[:, None] + u[None, :]
     M = _monitor(b[:, None], f[:, None], x)
+    need = np.mean(M, axis=1)
+    if np.any(need > HARD_PANELS):
+        i = int(np.argmax(need))
+        raise ValueError(f"drift_exact: U_b/kT_eff = {b[i]:.4g}, F lambda/kT_eff = {f[i]:.4g} (barrier "
+                         f"{_barrier(b, f)[i]:.3g} kT_eff): the quadrature needs "
+                         f"{need[i]:.3g} panels (limit {HARD_PANELS:g}); lower U_b/kT_eff (raise K)")
     cum = np.concatenate([np.zeros((b.size, 1)),
                           np.cumsum(0.5 * (M[:, 1:] + M[:, :-1]) / (NODES_AUX - 1), axis=1)], axis=1)
     npan = np.ceil(cum[:, -1]).astype(np.int64)

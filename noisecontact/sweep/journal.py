@@ -90,9 +90,41 @@ class Journal:
         (tmp / UNITS).mkdir(parents=True)
         atomic_write_bytes(tmp / HEADER, json.dumps(header, indent=1, sort_keys=True).encode())
         fsync_dir(tmp / UNITS)
-        os.replace(tmp, root)  # the journal appears complete with its header, or not at all
+        try:
+            os.replace(tmp, root)  # the journal appears complete with its header, or not at all
+        except OSError:
+            import shutil
+
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise InputError(f"{root}: another sweep created this journal at the same moment; "
+                             "run one sweep per output file") from None
         fsync_dir(root.parent)
         return Journal(root)
+
+    def lock(self):
+        """Hold an exclusive lock for this process's lifetime (released by the kernel on
+        any exit, kill -9 included): two sweeps never write one journal."""
+        import fcntl
+
+        fd = os.open(self.root / "lock", os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            import errno
+
+            if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                return fd  # a filesystem without locks (some NFS mounts): carry on unlocked
+            try:
+                owner = os.pread(fd, 200, 0).decode(errors="replace").strip()
+            finally:
+                os.close(fd)
+            raise InputError(f"{self.root}: another sweep ({owner or 'unknown process'}) is writing this journal; "
+                             "wait for it or stop it first") from None
+        import socket
+
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()} on {socket.gethostname()}".encode(), 0)
+        return fd
 
     def header(self) -> dict:
         path = self.root / HEADER

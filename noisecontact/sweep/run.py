@@ -191,6 +191,7 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
         writer.abandon()
         raise
     finally:
+        writer.close()  # releases the journal lock (the kernel does it on any exit, too)
         if own_pool and pool is not None:
             pool.close()
             pool.join()

@@ -127,9 +127,10 @@ class RollingSetup:
 
     @property
     def omega_tau(self) -> float:
-        """omega tau_L of the well (mass mu m) at zero bias: the damping ratio (<< 1 overdamped)."""
+        """Damping ratio omega * (mu tau_L) of the well at zero bias, omega^2 = V''/(mu m):
+        the well frequency times the velocity relaxation time (<< 1: overdamped)."""
         k = 2 * math.pi**2 * self.U_b / self.wavelength**2
-        return math.sqrt(k / (self.inertia_factor * self.m)) * self.tau_L
+        return math.sqrt(k * self.inertia_factor / self.m) * self.tau_L
 
     def grid(self) -> TaskRows:
         s = np.asarray(self.load_values, dtype=float)
@@ -190,8 +191,20 @@ def parse_rolling(raw: Mapping, methods) -> RollingSetup:
         raise ConfigError("sweep.noise.barrier_over_kT", "needs every bias below Fc (F/Fc < 1): "
                                                           "there is no barrier at or beyond Fc")
     opts = parse_langevin_options(raw.get("rolling_langevin"))
-    return RollingSetup(wavelength, U_b, m, tau_L, mu, kind, tuple(values.tolist()), noise_kind,
-                        tuple(noise_values.tolist()), opts)
+    setup = RollingSetup(wavelength, U_b, m, tau_L, mu, kind, tuple(values.tolist()), noise_kind,
+                         tuple(noise_values.tolist()), opts)
+    # every row needs the exact drift (drift_exact, and rolling_langevin as its reference)
+    from ..rates.drift import HARD_PANELS, panels_needed
+
+    rows = setup.grid()
+    kT = setup.kT_eff(rows.K)
+    need = panels_needed(U_b / kT, rows.load * wavelength / kT)
+    if np.any(need > HARD_PANELS):
+        i = int(np.argmax(need))
+        raise ConfigError("sweep.noise", f"K = {rows.K[i]:.4g} m^2/s^3 at F/Fc = {rows.reduced_load[i]:.4g} gives "
+                                         f"U_b/kT_eff = {U_b / kT[i]:.3g}: a nearly deterministic slide beyond "
+                                         "the exact drift's range (U_b/kT_eff + F lambda/kT_eff <~ 1e6); raise K")
+    return setup
 
 
 cfg.register_system("rolling", parse_rolling, keys={"rolling", "sweep", "rolling_langevin"})
@@ -214,7 +227,7 @@ def rolling_columns(setup: RollingSetup, rows: TaskRows) -> dict:
         "kT_eff": kT,
         "barrier_over_kT": barrier / kT,
         "free_velocity": F * setup.tau_L / setup.m,
-        "damping_ratio": np.full(s.shape, setup.omega_tau),
+        "damping_ratio": np.full(s.shape, setup.omega_tau),  # omega mu tau_L
     }
 
 
@@ -241,8 +254,8 @@ def run_drift_exact(config, rows) -> MethodResult:
     cols.update(_velocity_columns(st, log_v, None, None))
     warnings = []
     if st.omega_tau > 0.3:
-        warnings.append(f"drift_exact: the overdamped drift ignores inertia, but omega*tau_L = "
-                        f"{st.omega_tau:.3g} > 0.3 (inertia_factor * m is not negligible); "
+        warnings.append(f"drift_exact: the overdamped drift ignores inertia, but the damping ratio omega*mu*tau_L = "
+                        f"{st.omega_tau:.3g} > 0.3 (not overdamped); "
                         "compare with rolling_langevin")
     return MethodResult(cols, warnings=warnings)
 

@@ -69,6 +69,23 @@ def cli(args, cwd, timeout=180, env_extra=None):
                           capture_output=True, text=True, env=env, timeout=timeout)
 
 
+class _Result:
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def cli_inproc(args, cwd, capsys, monkeypatch):
+    """The CLI in this process (fast): same exit codes and messages as the console script."""
+    from noisecontact.cli import main
+
+    monkeypatch.chdir(cwd)
+    monkeypatch.delenv("NOISECONTACT_DEBUG", raising=False)
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return _Result(code, out.out, out.err)
+
+
 def one_line_error(r) -> str:
     lines = [l for l in r.stderr.splitlines() if l.strip()]
     assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pytest
-from _sweeputil import SMALL, cli, one_line_error
+from _sweeputil import SMALL, cli, cli_inproc, one_line_error
 
 from noisecontact.config import parse_config
 from noisecontact.errors import InputError
@@ -52,10 +52,10 @@ CASES = [
 
 
 @pytest.mark.parametrize("name,needle", CASES, ids=[c[0] for c in CASES])
-def test_info_and_merge_bad_file(files, name, needle):
-    line = one_line_error(cli(["info", name], files))
+def test_info_and_merge_bad_file(files, name, needle, capsys, monkeypatch):
+    line = one_line_error(cli_inproc(["info", name], files, capsys, monkeypatch))
     assert name in line and needle in line
-    line = one_line_error(cli(["merge", "part0.h5", name, "-o", "out.h5"], files))
+    line = one_line_error(cli_inproc(["merge", "part0.h5", name, "-o", "out.h5"], files, capsys, monkeypatch))
     assert name in line and (needle in line or "damaged" in line)
     assert not (files / "out.h5").exists() and not (files / "out.h5.partial").exists()
     with pytest.raises(InputError):
@@ -68,17 +68,19 @@ def test_open_results_file_on_directory(files):
 
 
 def test_merge_mismatched_parts_one_line(files):
-    # a complete file and a shard of the same sweep overlap: duplicates
+    # (as a real subprocess) a complete file and a shard of the same sweep overlap
     line = one_line_error(cli(["merge", "good.h5", "part0.h5", "-o", "out.h5"], files))
     assert "in both" in line
     assert not (files / "out.h5").exists()
+    line = one_line_error(cli(["info", "truncated.h5"], files))
+    assert "truncated or corrupt" in line
 
 
-def test_collapse_bad_file_if_available(files):
-    r = cli(["collapse", "--help"], files)
+def test_collapse_bad_file_if_available(files, capsys, monkeypatch):
+    r = cli_inproc(["collapse", "--help"], files, capsys, monkeypatch)
     if r.returncode != 0:
         pytest.skip("the collapse command is not in this checkout")
     for name, needle in CASES[:4]:
-        r = cli(["collapse", name], files)
+        r = cli_inproc(["collapse", name], files, capsys, monkeypatch)
         assert r.returncode == 2, (name, r.stderr)
         assert "Traceback" not in r.stderr and name in r.stderr

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 
-import h5py
 import numpy as np
 import pytest
 from _sweeputil import SMALL, assert_same_results, cli, one_line_error
@@ -30,6 +29,7 @@ def _half_done(cfg, out, fraction=0.5, **kw):
     for u in units[: int(len(units) * fraction)]:
         _, res = _run_unit((cfg, u))
         w.commit(u.method, u.index, res)
+    w.close()  # as the death of the process would: the journal lock is released
     return w
 
 
@@ -205,3 +205,22 @@ def test_interrupted_info_points_to_journal(tmp_path, cfg):
         read_results(tmp_path / "out.h5.partial.d")
     with pytest.raises(InputError, match="no such file"):
         read_results(tmp_path / "out.h5")
+
+
+def test_two_sweeps_never_share_a_journal(tmp_path, cfg):
+    out = tmp_path / "out.h5"
+    w = _half_done(cfg, out)
+    from noisecontact.sweep.journal import Journal
+
+    fd = Journal(journal_path(out)).lock()  # a sweep is running on it
+    try:
+        with pytest.raises(InputError, match="another sweep .*pid"):
+            _sweep(cfg, out, resume=True)
+        with pytest.raises(InputError, match="another sweep"):
+            _sweep(cfg, out, overwrite=True)  # --overwrite does not delete a live journal either
+    finally:
+        import os
+
+        os.close(fd)
+    assert w.done("kramers").any()
+    _sweep(cfg, out, resume=True)

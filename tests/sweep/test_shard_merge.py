@@ -1,7 +1,6 @@
 """Sharding and merge: shards 1..N merged are bit-identical to the unsharded run."""
 from __future__ import annotations
 
-import dataclasses
 import shutil
 
 import h5py
@@ -186,6 +185,7 @@ def test_merge_refuses_missing_rows_lists_them(tmp_path, shards):
     line = one_line_error(cli(["merge", parts[0], parts[2], "-o", "all.h5"], tmp_path))
     missing = shard_rows(cfg, ShardSpec(1, 3))
     assert f"{missing.size} of 20 rows missing" in line and str(missing[0]) in line
+    assert "the rows of shard 1 of 3" in line
     assert not (tmp_path / "all.h5").exists()
     r = cli(["merge", parts[0], parts[2], "-o", "all.h5", "--allow-partial"], tmp_path)
     assert r.returncode == 0, r.stderr

@@ -10,4 +10,6 @@ are imported lazily by `langevin.ensemble` so a sweep compiles only what it uses
     overdamped.py   additive-noise overdamped models (Euler or Heun, Brownian bridge):
                     `overdamped` (x) and `contact_overdamped` (y = x^2/2)
     underdamped.py  BAOAB for the inertial a-coordinate model `underdamped`
+    contact.py      BAOAB in momentum with a geodesic drift for eq. A4 (`contact`:
+                    position-dependent inertia m (d delta/d a)^2 and friction m a / c_f)
 """

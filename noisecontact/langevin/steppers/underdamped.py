@@ -59,6 +59,9 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
     v_th = math.sqrt(1.0 / (beta * eps))
     x = np.full(L, x0)
     v = np.empty(L)
+    f0, k0 = _force(x0, c5, c3, c2, c1, cm, xmin)
+    fa = np.full(L, f0)
+    ka = np.full(L, k0)
     xo = np.empty(L)
     vo = np.empty(L)
     age = np.zeros(L, dtype=np.int64)
@@ -105,7 +108,10 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
             vv = v[l]
             xo[l] = xx
             vo[l] = vv
-            xx, vv = _step(xx, vv, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw)
+            xx, vv, ff, kk = _step_fk(xx, vv, fa[l], ka[l], z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh,
+                                   cfr, sv, xw)
+            fa[l] = ff
+            ka[l] = kk
             a = age[l] + 1
             age[l] = a
             fl = (rabs >= KI[idx]) | (xx <= b) | (a >= n_max)
@@ -122,14 +128,17 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
             if traj[l] < 0:
                 x[l] = x0
                 v[l] = 0.0
+                fa[l] = f0
+                ka[l] = k0
                 age[l] = -never
                 continue
             r = raw[l]
             idx = np.int64(r & np.uint64(0xFF))
             if ((r >> np.uint64(9)) & _MASK52) >= KI[idx]:
                 z = _normal_finish(state, l, r)
-                x[l], v[l] = _step(xo[l], vo[l], z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta,
-                                   hh, cfr, sv, xw)
+                fo, ko = _force(xo[l], c5, c3, c2, c1, cm, xmin)
+                x[l], v[l], fa[l], ka[l] = _step_fk(xo[l], vo[l], fo, ko, z, c5, c3, c2, c1, cm, xmin, hk,
+                                                 h2e, theta, hh, cfr, sv, xw)
             hit = x[l] <= b
             if hit or age[l] >= n_max:
                 i = traj[l]
@@ -137,6 +146,8 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
                 out_cens[i] = 0 if hit else 1
                 x[l] = x0
                 v[l] = v_th * normal(state, l)
+                fa[l] = f0
+                ka[l] = k0
                 if started < n_traj:
                     traj[l] = started
                     started += 1
@@ -156,6 +167,8 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
                             state[w, l] = tmp
                         x[j], x[l] = x[l], x[j]
                         v[j], v[l] = v[l], v[j]
+                        fa[j], fa[l] = fa[l], fa[j]
+                        ka[j], ka[l] = ka[l], ka[j]
                         age[j], age[l] = age[l], age[j]
                         traj[j], traj[l] = traj[l], traj[j]
                     j += 1
@@ -165,7 +178,16 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
 
 @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
 def _step(x, v, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
+    """One BAOAB step from (x, v) -> (x, v) (public: langevin/ams.py uses it)."""
     f, k = _force(x, c5, c3, c2, c1, cm, xmin)
+    x, v, f, k = _step_fk(x, v, f, k, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw)
+    return x, v
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _step_fk(x, v, f, k, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
+    """One BAOAB step from (x, v) with the force f = -u'(x) and curvature k = u''(x)
+    already known; returns (x, v, f, k) at the new position."""
     v = v + hk * f / (1.0 + max(0.0, h2e * k - theta))  # B
     x = x + hh * v  # A
     v = cfr * v + sv * z  # O (exact)
@@ -175,4 +197,4 @@ def _step(x, v, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
         v = -v
     f, k = _force(x, c5, c3, c2, c1, cm, xmin)
     v = v + hk * f / (1.0 + max(0.0, h2e * k - theta))  # B
-    return x, v
+    return x, v, f, k

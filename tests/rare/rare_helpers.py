@@ -1,0 +1,39 @@
+"""Helpers for the rare-event tests: small configs for one grid row."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from noisecontact.config import parse_config
+from noisecontact.rates.mfpt import contact_log_mfpt
+
+BASE = """
+name: rare-test
+contact: {{geometry: {geometry}, E_star: 1.0e6, W: 0.04, {size}}}
+particle: {{m: 4.2e-9, tau_L: {tau_L}}}
+sweep: {{load: {{reduced: {loads}}}, noise: {{barrier_over_kT: {bkt}}}}}
+method: {methods}
+absorb_at: 0.5
+seed: {seed}
+langevin: {{model: {model}, target_rel_error: {target}{lextra}}}
+ams: {{{aextra}}}
+"""
+SIZES = {"sphere": "R: 100.0e-6", "flat": "punch_radius: 20.0e-6", "cone": "beta_deg: 10.0"}
+
+
+def make_config(bkt, loads=(0.5,), model="overdamped", target=0.1, tau_L=0.01, seed=1,
+                methods="[ams]", geometry="sphere", lextra="", aextra=""):
+    text = BASE.format(geometry=geometry, size=SIZES[geometry], tau_L=tau_L, loads=[float(v) for v in loads],
+                       bkt=[float(v) for v in np.atleast_1d(bkt)], methods=methods, seed=seed, model=model,
+                       target=target, lextra=lextra, aextra=aextra)
+    return parse_config(text)
+
+
+def exact_log_rate(cfg) -> np.ndarray:
+    """ln rate (1/s) of the exact overdamped MFPT for every grid row."""
+    rows = cfg.grid()
+    setup = cfg.setup
+    beta = setup.landscape.energy_scale / setup.kT_eff(rows.K)
+    log_T = contact_log_mfpt(setup.landscape, rows.reduced_load, beta, setup.absorb_at)
+    return -(log_T + math.log(setup.time_scale))

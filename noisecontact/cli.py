@@ -35,7 +35,8 @@ def cli():
 @cli.command()
 @click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
-              help="Results file (HDF5). Default: <config name>.h5 in the current folder.")
+              help="Results file (HDF5). Default: <config name>.h5 (<config name>.shard-I-of-N.h5 "
+                   "with --shard) in the current folder.")
 @click.option("--overwrite", is_flag=True, help="Replace an existing results file (and discard unfinished work).")
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted run of the same config/seed/shard from its journal "
@@ -64,7 +65,12 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
         _fail_input("--resume and --overwrite contradict each other; pick one")
     config = load_config(config_path)
     shard = parse_shard(shard_text) if shard_text is not None else None
-    out = Path(output) if output else Path(Path(config_path).stem + ".h5")
+    if output:
+        out = Path(output)
+    elif shard is not None and shard.count > 1:
+        out = Path(f"{Path(config_path).stem}.shard-{shard.index}-of-{shard.count}.h5")
+    else:
+        out = Path(Path(config_path).stem + ".h5")
     if dry_run:
         grid = config.grid()
         setup = config.setup

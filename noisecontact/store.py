@@ -417,8 +417,14 @@ class ResultsWriter:
             raise RuntimeError(f"cannot finalize: rows still missing {missing}")
         self._assemble(self.partial)
         publish(self.partial, self.path)
-        shutil.rmtree(self.journal_dir, ignore_errors=True)
+        # one atomic step makes the journal disappear, then it is deleted at leisure
+        trash = self.journal_dir.with_name(f".trash-{os.getpid()}-{self.journal_dir.name}")
+        try:
+            os.replace(self.journal_dir, trash)
+        except OSError:
+            trash = self.journal_dir
         self._unlock()
+        shutil.rmtree(trash, ignore_errors=True)
         return self.path
 
     def _unlock(self) -> None:

@@ -105,13 +105,26 @@ def _layouts(b, f):
     cum = np.concatenate([np.zeros((b.size, 1)),
                           np.cumsum(0.5 * (M[:, 1:] + M[:, :-1]) / (NODES_AUX - 1), axis=1)], axis=1)
     npan = np.ceil(cum[:, -1]).astype(np.int64)
-    out = []
-    for i in range(b.size):
-        targets = np.linspace(0.0, cum[i, -1], npan[i] + 1)
-        br = np.interp(targets, cum[i], x[i])
-        br[0], br[-1] = a[i], a[i] + 1.0
-        out.append(br)
-    return out
+    # invert every row's cumulative monitor at once: rows are offset so that the
+    # concatenation is one increasing array (np.interp row by row is ~3x slower)
+    n = b.size
+    span = cum[:, -1] + 1.0
+    offset = np.concatenate([[0.0], np.cumsum(span)[:-1]])
+    flat_c = (cum + offset[:, None]).ravel()
+    flat_x = x.ravel()
+    counts = npan + 1
+    row = np.repeat(np.arange(n), counts)
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    k = np.arange(row.size) - start[row]
+    targets = cum[row, -1] * k / npan[row] + offset[row]
+    j = np.clip(np.searchsorted(flat_c, targets, side="right") - 1, 0, flat_c.size - 2)
+    j = np.minimum(j, (row + 1) * NODES_AUX - 2)  # stay inside the row
+    c0, c1 = flat_c[j], flat_c[j + 1]
+    w = np.clip((targets - c0) / np.where(c1 > c0, c1 - c0, 1.0), 0.0, 1.0)
+    br = flat_x[j] + w * (flat_x[j + 1] - flat_x[j])
+    br[start] = a
+    br[start + npan] = a + 1.0
+    return np.split(br, np.cumsum(counts)[:-1])
 
 
 def _log_J_block(b, f, breaks):

@@ -9,8 +9,8 @@ Ornstein-Uhlenbeck velocity update), A, B: one force evaluation per step, exact
 Boltzmann velocity statistics for any step, second-order weak accuracy.
 
 Random numbers: xoshiro256** (Blackman & Vigna), one independent 256-bit stream per
-walker seeded from numpy.random.SeedSequence; Gaussians by the Box-Muller transform of
-53-bit uniforms (exact, both outputs used).  This duplicates in spirit the team's
+walker seeded from numpy.random.SeedSequence; Gaussians by Marsaglia's polar method on
+53-bit uniforms in the stepper (exact, both outputs used) and by Box-Muller in `gaussians`.  This duplicates in spirit the team's
 `noisecontact.langevin.rng`, which did not exist when this module was written.
 """
 from __future__ import annotations
@@ -73,12 +73,16 @@ def advance(x, v, state, n_steps, h, mu, eps, s, T):
             if have:
                 g = spare
                 have = False
-            else:
-                u1 = _uniform_open0(st)
-                u2 = _uniform_open0(st)
-                r = math.sqrt(-2.0 * math.log(u1))
-                g = r * math.cos(_TWO_PI * u2)
-                spare = r * math.sin(_TWO_PI * u2)
+            else:  # Marsaglia's polar method: exact, no trigonometry
+                while True:
+                    p = 2.0 * _uniform_open0(st) - 1.0
+                    q = 2.0 * _uniform_open0(st) - 1.0
+                    r2 = p * p + q * q
+                    if 0.0 < r2 < 1.0:
+                        break
+                fac = math.sqrt(-2.0 * math.log(r2) / r2)
+                g = p * fac
+                spare = q * fac
                 have = True
             vi = c * vi + sig * g
             xi += half_h * vi

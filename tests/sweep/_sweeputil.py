@@ -27,7 +27,7 @@ SMALL = textwrap.dedent("""\
 #: 3 rows: fewer points than most shard counts tested
 TINY = SMALL.replace("[0.2, 0.4, 0.6, 0.8, 0.9]", "[0.5]").replace("[2, 5, 10, 20]", "[3, 6, 9]")
 
-#: a slower sweep for fault injection: 20 x 20 = 400 rows, run with --max-batch 4
+#: a slower sweep for fault injection: 20 x 20 = 400 rows, run with --max-batch 1
 SLOW = textwrap.dedent("""\
     name: slow
     contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}

@@ -4,7 +4,9 @@ Invariants asserted (never timings): after every kill the journal holds only ver
 records, no row twice, and everything committed before the kill is still there; a stop
 signal exits 75 having committed exactly what its message says; the resumed file is
 bit-identical to an uninterrupted run.  The sweep is made slow enough to be killed
-midway by many rows and tiny work units (--max-batch 4, ~200 units).
+midway by many rows and tiny work units (--max-batch 1: 800 units); kill moments are
+random numbers of committed units plus a few random milliseconds, so they land mid-run
+on fast and slow machines alike.
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ def _start(cwd, workers, extra=()):
     env = dict(os.environ)
     env.pop("NOISECONTACT_DEBUG", None)
     return subprocess.Popen([sys.executable, "-m", "noisecontact.cli", "sweep", "c.yaml", "-o", "out.h5",
-                             "--max-batch", "4", "--workers", str(workers), "--resume", *extra],
+                             "--max-batch", "1", "--workers", str(workers), "--resume", *extra],
                             cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
 
@@ -89,8 +91,9 @@ def test_kill9_at_random_moments_then_resume(setup, workers):
         if k == 0:
             time.sleep(rng.uniform(0.0, 1.0))  # anywhere from start-up on
         else:
-            _wait_for_records(proc, out, _n_records(out) + int(rng.integers(1, 15)))
-            time.sleep(rng.uniform(0.0, 0.2))
+            # a random moment measured in committed units (not seconds), plus a few ms
+            _wait_for_records(proc, out, _n_records(out) + int(rng.integers(1, 40)))
+            time.sleep(rng.uniform(0.0, 0.02))
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)  # the whole job: parent and workers
             killed_midway += 1
@@ -122,8 +125,8 @@ def test_stop_signal_commits_and_exits_75_then_resume(setup, sig, group, workers
     stops = 0
     for _ in range(2):
         proc = _start(tmp, workers)
-        _wait_for_records(proc, out, _n_records(out) + int(rng.integers(2, 20)))
-        time.sleep(rng.uniform(0.0, 0.2))
+        _wait_for_records(proc, out, _n_records(out) + int(rng.integers(2, 40)))
+        time.sleep(rng.uniform(0.0, 0.02))
         if proc.poll() is not None:
             break
         (os.killpg if group else os.kill)(proc.pid, sig)

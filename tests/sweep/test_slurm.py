@@ -87,7 +87,7 @@ def test_sigterm_requeue_resume_on_slurm(tmp_path):
     _cluster_or_skip()
     (tmp_path / "slow.yaml").write_text(SLOW)
     assert cli(["sweep", "slow.yaml", "-o", "ref.h5", "--quiet"], tmp_path).returncode == 0
-    jid, mid = _submit(tmp_path, "slow.yaml", "run", 2, NC_MAX_BATCH="2")
+    jid, mid = _submit(tmp_path, "slow.yaml", "run", 2, NC_MAX_BATCH="1")
     run = tmp_path / "run"
     units = run / "parts" / "part_0.h5.partial.d" / "units"
     t0 = time.monotonic()

@@ -1,0 +1,159 @@
+#!/usr/bin/env python
+"""Speed of the rolling and fibril methods, each against a plain NumPy baseline run here.
+
+    python scripts/bench_systems.py [--quick]
+
+1. drift_exact points per second (U_b/kT = 20, F/Fc = 0.5 and a spread of points),
+   baseline: the direct double integral on a 1000 x 1000 grid (trapezoid x Gauss), which
+   is ~1e-6 accurate at these parameters.
+2. fibril_bundle realisations per second at N = 100 and 10^4 (kramers rates, s0 = 0.5),
+   baseline: a Python event loop (one exponential per rupture, numpy scalar draws).
+3. rolling_langevin walker-steps per CPU-second (numba BAOAB kernel, one core),
+   baseline: the same BAOAB vectorised over walkers in NumPy.
+Total runtime ~30-60 s.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from noisecontact.config import parse_config  # noqa: E402
+from noisecontact.rates.drift import log_J  # noqa: E402
+from noisecontact.rates.fibrils import bundle_log_rates, sample_rupture_times  # noqa: E402
+from noisecontact.systems.rolling_kernel import advance, seed_states  # noqa: E402
+
+
+def cpu(fn, min_time=0.5):
+    """CPU seconds per call (repeats until min_time of CPU time)."""
+    fn()
+    n, t0 = 0, time.process_time()
+    while True:
+        fn()
+        n += 1
+        el = time.process_time() - t0
+        if el >= min_time:
+            return el / n
+
+
+def direct_J(b, f, nx=1000, ny=50):
+    x = np.arange(nx) / nx
+    gy, gw = np.polynomial.legendre.leggauss(20)
+    e = np.linspace(0, 1, ny + 1)
+    y = ((e[:-1, None] + e[1:, None]) / 2 + (e[1:, None] - e[:-1, None]) / 2 * gy).ravel()
+    w = ((e[1:, None] - e[:-1, None]) / 2 * gw).ravel()
+    ex = 0.5 * b * (np.sin(2 * np.pi * x[:, None]) - np.sin(2 * np.pi * (x[:, None] - y[None, :]))) - f * y
+    mx = ex.max()
+    return mx + np.log(np.sum(np.exp(ex - mx) * w[None, :]) / nx)
+
+
+def bench_drift(quick):
+    rows = []
+    n = 200 if quick else 1000
+    for label, b, s in (("U_b/kT=20, F/Fc=0.5", 20.0, 0.5), ("U_b/kT=200, F/Fc=0.9", 200.0, 0.9),
+                        ("U_b/kT=4e4, F/Fc=0.99 (40 kT)", 4e4, 0.99)):
+        m = n if b < 1e3 else 5
+        bb, ff = np.full(m, b), np.full(m, np.pi * b * s)
+        t = cpu(lambda: log_J(bb, ff)) / m
+        if b < 1e3:
+            tb = cpu(lambda: direct_J(b, np.pi * b * s))
+            err = abs(log_J(b, np.pi * b * s)[0] - direct_J(b, np.pi * b * s, nx=4000, ny=200))
+            base = f"{1 / tb:10.1f}  {tb / t:8.1f}x   |ours - fine direct| = {err:.1e}"
+        else:
+            base = "       -         -    (direct grid infeasible: peaks of width ~1e-3)"
+        rows.append(f"  {label:32s} {1 / t:10.1f}  {base}")
+    print("drift_exact (points per CPU-second)      ours   baseline    ratio")
+    print("\n".join(rows))
+
+
+def bench_bundle(quick):
+    cfg = parse_config("""
+system: fibrils
+contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
+particle: {m: 4.2e-9, tau_L: 0.01}
+fibrils: {single_rate: kramers, count: 100}
+sweep: {load: {reduced: [0.5]}, noise: {barrier_over_kT: [10.0]}}
+method: [fibril_bundle]
+""")
+    st = cfg.setup
+    K = float(cfg.grid().K[0])
+    print("fibril_bundle (realisations per CPU-second)   ours     baseline    ratio   (rates setup, s)")
+    for N in (100, 10_000):
+        t0 = time.process_time()
+        _k, ll, _ka = bundle_log_rates(st, 0.5, K, N, "kramers")
+        t_setup = time.process_time() - t0
+        n = 20000 if N == 100 else (200 if quick else 2000)
+        rng = np.random.default_rng(1)
+        t = cpu(lambda: sample_rupture_times(ll, n, rng)) / n
+        lam = np.exp(ll)
+
+        def loop():
+            r = np.random.default_rng(2)
+            for _ in range(20):
+                T = 0.0
+                for L in lam:  # event loop: one exponential per rupture
+                    T += r.exponential() / L
+
+        tb = cpu(loop, 0.5) / 20
+        print(f"  N = {N:<6d}                        {1 / t:12.1f} {1 / tb:12.1f}  {tb / t:7.1f}x   ({t_setup:.3f})")
+
+
+def bench_langevin(quick):
+    W = 256
+    steps = 20000 if quick else 100000
+    st = seed_states(W, 0, 1, 7)
+    x = np.zeros(W)
+    v = np.zeros(W)
+    mu, eps, s, T = 1.4, 0.01, 0.5, 0.003
+    h = 0.05
+    advance(x, v, st, 10, h, mu, eps, s, T)  # compile
+    t = cpu(lambda: advance(x, v, st, steps, h, mu, eps, s, T), 1.0)
+    ours = W * steps / t
+
+    rng = np.random.default_rng(3)
+    xb, vb = np.zeros(W), np.zeros(W)
+    c = math.exp(-h / mu)
+    sig = math.sqrt(T / mu * (1 - c * c))
+    kick = 0.5 * h * math.pi * eps / mu
+    nb = 2000
+
+    def numpy_baoab():
+        nonlocal xb, vb
+        a = kick * (s - np.cos(2 * np.pi * xb))
+        for _ in range(nb):
+            vb = vb + a
+            xb = xb + 0.5 * h * vb
+            vb = c * vb + sig * rng.standard_normal(W)
+            xb = xb + 0.5 * h * vb
+            a = kick * (s - np.cos(2 * np.pi * xb))
+            vb = vb + a
+
+    tb = cpu(numpy_baoab, 1.0)
+    base = W * nb / tb
+    print("rolling_langevin (walker-steps per CPU-second, one core)")
+    print(f"  numba BAOAB kernel {ours:12.3g}   NumPy BAOAB (256 walkers) {base:10.3g}   ratio {ours / base:6.1f}x")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    bench_drift(a.quick)
+    print()
+    bench_bundle(a.quick)
+    print()
+    bench_langevin(a.quick)
+    print(f"\n(total {time.perf_counter() - t0:.1f} s wall)")
+
+
+if __name__ == "__main__":
+    main()

@@ -16,7 +16,6 @@ import dataclasses
 import math
 import time
 
-import numpy as np
 
 from noisecontact import parse_config
 from noisecontact.langevin import ensemble
@@ -59,7 +58,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--full", action="store_true",
                     help="add 1e5-trajectory runs and 3e4 per geometry (about 2.5 CPU minutes; "
-                         "the default grid takes ~30 CPU seconds)")
+                         "the default grid takes ~40 CPU seconds)")
     ap.add_argument("--plot", default="bench_accuracy.png")
     args = ap.parse_args(argv)
     kdts = (0.05, 0.1, 0.2, 0.4)
@@ -88,7 +87,7 @@ def main(argv=None):
     print("\n## bias at dt auto (dt k = 0.05) and 2x, Heun + crossing correction, all geometries\n")
     print("| geometry | P/Pc | barrier/kT | dt k | trajectories | rate - exact | std. err. |")
     print("|---|---:|---:|---:|---:|---:|---:|")
-    n = 30000 if args.full else 10000
+    n = 30000 if args.full else 4000
     for geo in GEOS:
         for s, bkt in ((0.3, 3.0), (0.8, 6.0)):
             cfg = _config(geo, 0.5, bkt=bkt, s=s)

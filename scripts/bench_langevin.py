@@ -23,7 +23,6 @@ import numba as nb
 import numpy as np
 
 from noisecontact import parse_config
-from noisecontact.contact.base import reduced_force
 from noisecontact.langevin import ensemble
 from noisecontact.methods import get_method
 

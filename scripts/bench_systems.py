@@ -8,7 +8,8 @@
    is ~1e-6 accurate at these parameters.
 2. fibril_bundle realisations per second at N = 100 and 10^4 (kramers rates, s0 = 0.5),
    baseline: a Python event loop (one exponential per rupture, numpy scalar draws).
-3. rolling_langevin walker-steps per CPU-second (numba BAOAB kernel, one core),
+3. rolling_langevin walker-steps per CPU-second (numba BAOAB kernel over 256 walker
+   lanes with the team's ziggurat generator, one core),
    baseline: the same BAOAB vectorised over walkers in NumPy.
 Total runtime ~30-60 s.
 """
@@ -29,7 +30,7 @@ if str(ROOT) not in sys.path:
 from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.rates.drift import log_J  # noqa: E402
 from noisecontact.rates.fibrils import bundle_log_rates, sample_rupture_times  # noqa: E402
-from noisecontact.systems.rolling_kernel import advance, seed_states  # noqa: E402
+from noisecontact.systems.rolling_kernel import advance, lane_states  # noqa: E402
 
 
 def cpu(fn, min_time=0.5):
@@ -109,7 +110,7 @@ method: [fibril_bundle]
 def bench_langevin(quick):
     W = 256
     steps = 20000 if quick else 100000
-    st = seed_states(W, 0, 1, 7)
+    st = lane_states(W, 0, 1, 7)
     x = np.zeros(W)
     v = np.zeros(W)
     mu, eps, s, T = 1.4, 0.01, 0.5, 0.003
@@ -139,7 +140,7 @@ def bench_langevin(quick):
     tb = cpu(numpy_baoab, 1.0)
     base = W * nb / tb
     print("rolling_langevin (walker-steps per CPU-second, one core)")
-    print(f"  numba BAOAB kernel {ours:12.3g}   NumPy BAOAB (256 walkers) {base:10.3g}   ratio {ours / base:6.1f}x")
+    print(f"  numba BAOAB kernel (lanes) {ours:12.3g}   NumPy BAOAB (256 walkers) {base:10.3g}   ratio {ours / base:6.1f}x")
 
 
 def main(argv=None):

@@ -184,15 +184,14 @@ def _kernel(problem: Problem, opts):
     from .steppers import overdamped as od
 
     model = 0 if problem.model == "overdamped" else 1
-    pair = od.STEPS[(model, 1 if opts.scheme == "heun" else 0)]
+    kernel = od.KERNELS[(model, 1 if opts.scheme == "heun" else 0)]
     x_from = math.sqrt(2.0 * problem.q_barrier) if model else problem.q_barrier
     x_to = 1.0 if math.isfinite(problem.qw) else 100.0 * x_from
 
     def run(state, dt, n_max, n, out_t, out_c):
         q_hi = od.guard_threshold(problem.c, model, problem.ito / problem.beta, dt, THETA, x_from, x_to)
-        return od.run_batch(pair[0], pair[1], state, problem.c, problem.ito, problem.q0, problem.b, problem.qw,
-                            problem.beta, dt, n_max, n, opts.crossing_correction, THETA, q_hi,
-                            out_t, out_c)
+        return kernel(state, problem.c, problem.ito, problem.q0, problem.b, problem.qw, problem.beta,
+                      dt, n_max, n, opts.crossing_correction, THETA, q_hi, out_t, out_c)
     return run
 
 

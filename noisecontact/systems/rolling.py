@@ -20,7 +20,8 @@ Methods (both write velocity, velocity_stderr and rate = velocity / wavelength, 
 collapse tools work unchanged):
 
     drift_exact        exact overdamped drift (Stratonovich formula, rates/drift.py)
-    rolling_langevin   eq. A5 with inertia, many independent walkers (BAOAB, numba);
+    rolling_langevin   eq. A5 with inertia, many independent walkers (BAOAB, numba,
+                       the team's langevin.rng generator);
                        named so to stay distinct from the contact `langevin` method.
 """
 from __future__ import annotations
@@ -299,7 +300,7 @@ def _scales(st: RollingSetup, s: float, kT: float):
 
 
 def run_rolling_langevin(config, rows) -> MethodResult:
-    from .rolling_kernel import advance, seed_states
+    from .rolling_kernel import advance, lane_states, maxwell
 
     st: RollingSetup = config.setup
     o = st.langevin
@@ -318,11 +319,9 @@ def run_rolling_langevin(config, rows) -> MethodResult:
         eps, T, omega, relax = _scales(st, s, kT)
         h = (o.dt / tau) if o.dt is not None else o.dt_fraction * min(st.inertia_factor, 1.0 / omega)
         W = o.walkers
-        state = seed_states(W, int(rows.index[j]), config.seed, _TAG)
+        state = lane_states(W, int(rows.index[j]), config.seed, _TAG)
         x = np.full(W, -math.acos(min(s, 1.0)) / (2 * math.pi))  # the well bottom
-        # Maxwell velocities at kT_eff (mass mu m)
-        from .rolling_kernel import gaussians
-        v = np.sqrt(T / st.inertia_factor) * np.array([gaussians(state[i:i + 1], 1)[0] for i in range(W)])
+        v = maxwell(state, W, math.sqrt(T / st.inertia_factor))  # Maxwell at kT_eff, mass mu m
         budget = int(o.max_steps)
         used = 0
         n_burn = int(math.ceil(o.burn_in * relax / h))
@@ -336,7 +335,7 @@ def run_rolling_langevin(config, rows) -> MethodResult:
         v_guess = math.exp(log_v_exact[j]) * tau / lam
         span = int(min(max(3.0 / max(v_guess, 1e-300), 5 * relax) / h, (budget - used) // W))
         span = max(span, 1)
-        why = "budget"
+        why = "max_steps"
         mean = err = 0.0
         while True:
             todo = span
@@ -390,7 +389,7 @@ def run_rolling_langevin(config, rows) -> MethodResult:
 
 
 def _langevin_cost(config, rows):
-    """Rough CPU seconds: walker-steps to the target at ~5e7 steps/s (capped by max_steps)."""
+    """Rough CPU seconds: walker-steps to the target at ~8e7 steps/s (capped by max_steps)."""
     st: RollingSetup = config.setup
     o = st.langevin
     out = np.empty(len(rows))
@@ -403,7 +402,7 @@ def _langevin_cost(config, rows):
         # hops of one wavelength are ~Poisson: relative error 1/sqrt(total hops)
         hops = 1.0 / o.target_rel_error**2
         t = max(hops / (o.walkers * max(v, 1e-300)), 5 * relax)
-        out[j] = min(o.walkers * t / h, o.max_steps) / 5e7
+        out[j] = min(o.walkers * t / h, o.max_steps) / 8e7
     return out
 
 

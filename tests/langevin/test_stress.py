@@ -91,7 +91,7 @@ def test_step_guard_prevents_overshoot_on_the_a5_wall():
         t = np.empty(256)
         cens = np.empty(256, np.uint8)
         q_hi = od.guard_threshold(c, 0, 0.0, dt, theta, x1, 100.0)
-        od.run_batch(*od.STEPS[(0, 0)], st, c, 0.0, 5.0, 0.5 * x1, math.inf, beta, dt, 2000, 256, True,
+        od.KERNELS[(0, 0)](st, c, 0.0, 5.0, 0.5 * x1, math.inf, beta, dt, 2000, 256, True,
                      theta, q_hi, t, cens)
         assert np.all(np.isfinite(t))
         out[theta] = (t, cens)

@@ -8,7 +8,6 @@ ratio carries only the finite-barrier correction to Kramers' kappa (a few percen
 """
 import math
 
-import numpy as np
 import pytest
 
 from noisecontact.methods import get_method

@@ -12,7 +12,7 @@ BASE = """
 name: rare-test
 contact: {{geometry: {geometry}, E_star: 1.0e6, W: 0.04, {size}}}
 particle: {{m: 4.2e-9, tau_L: {tau_L}}}
-sweep: {{load: {{reduced: {loads}}}, noise: {{barrier_over_kT: {bkt}}}}}
+sweep: {{load: {{reduced: {loads}}}, noise: {{{noise}: {bkt}}}}}
 method: {methods}
 absorb_at: 0.5
 seed: {seed}
@@ -23,10 +23,10 @@ SIZES = {"sphere": "R: 100.0e-6", "flat": "punch_radius: 20.0e-6", "cone": "beta
 
 
 def make_config(bkt, loads=(0.5,), model="overdamped", target=0.1, tau_L=0.01, seed=1,
-                methods="[ams]", geometry="sphere", lextra="", aextra=""):
+                methods="[ams]", geometry="sphere", lextra="", aextra="", noise="barrier_over_kT"):
     text = BASE.format(geometry=geometry, size=SIZES[geometry], tau_L=tau_L, loads=[float(v) for v in loads],
                        bkt=[float(v) for v in np.atleast_1d(bkt)], methods=methods, seed=seed, model=model,
-                       target=target, lextra=lextra, aextra=aextra)
+                       target=target, lextra=lextra, aextra=aextra, noise=noise)
     return parse_config(text)
 
 
@@ -37,3 +37,12 @@ def exact_log_rate(cfg) -> np.ndarray:
     beta = setup.landscape.energy_scale / setup.kT_eff(rows.K)
     log_T = contact_log_mfpt(setup.landscape, rows.reduced_load, beta, setup.absorb_at)
     return -(log_T + math.log(setup.time_scale))
+
+
+def contact_K(bkt_c: float, load: float = 0.5, friction_length: float = 1.2e-8) -> float:
+    """K (m^2/s^3) giving the contact_overdamped model (eq. A4) a barrier of bkt_c times its
+    effective temperature kT_c = m K c_f / (2 a0) at this load (sphere, BASE parameters)."""
+    cfg = make_config(5.0, loads=(load,))
+    ls = cfg.setup.landscape
+    du = float(ls.reduced_barrier(np.array([load]))[0])
+    return 2.0 * ls.length_scale * ls.energy_scale * du / (cfg.setup.m * friction_length * bkt_c)

@@ -14,7 +14,7 @@ import pytest
 from noisecontact.langevin import ams, ensemble
 from noisecontact.rates.contact_mfpt import contact_overdamped_log_mfpt
 
-from rare_helpers import make_config
+from rare_helpers import contact_K, make_config
 
 
 @pytest.mark.parametrize("score", ["energy", "position"])
@@ -44,7 +44,7 @@ def test_underdamped_paper_friction_energy_score():
 
 @pytest.mark.parametrize("bkt", [10.0, 20.0])
 def test_contact_overdamped_matches_quadrature(bkt):
-    cfg = make_config(bkt, model="contact_overdamped", target=0.1)
+    cfg = make_config(contact_K(bkt), model="contact_overdamped", target=0.1, noise="K")
     rows = cfg.grid()
     lopts = cfg.section("langevin")
     r = ams.run_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
@@ -52,4 +52,5 @@ def test_contact_overdamped_matches_quadrature(bkt):
     exact = -(contact_overdamped_log_mfpt(cfg.setup.landscape, rows.reduced_load, beta_c,
                                           cfg.setup.absorb_at)[0] + math.log(tau_c))
     assert r["stop_reason"] == "target"
+    assert math.isclose(float(beta_c[0]) * float(cfg.setup.landscape.reduced_barrier(rows.reduced_load)[0]), bkt)
     assert abs(r["log_rate"] - exact) <= 3 * r["log_rate_stderr"] + lopts.max_bias, (r["log_rate"], exact)

@@ -7,7 +7,7 @@ import pytest
 from noisecontact.config import parse_config
 from noisecontact.errors import ConfigError
 from noisecontact.methods import get_method
-from noisecontact.systems.rolling_kernel import gaussians, seed_states
+from noisecontact.systems.rolling_kernel import advance, lane_states, maxwell
 
 TWO_PI2 = 2 * math.pi**2
 
@@ -63,14 +63,30 @@ def test_dimensionless_scaling_and_determinism(rolling_cfg):
     assert r3.columns["velocity"][0] == r1.columns["velocity"][0]
 
 
-def test_generator_moments():
-    st = seed_states(1, 0, 1, 5)
-    g = gaussians(st, 400_000)
+def test_initial_velocities_and_streams():
+    """Maxwell draws at the requested scale from per-row lane streams; rows differ, a row
+    repeats bit for bit."""
+    g = maxwell(lane_states(200_000, 0, 1, 5), 200_000, 2.0) / 2.0
     se = 1 / math.sqrt(g.size)
     assert abs(g.mean()) < 5 * se
     assert abs(g.var() - 1) < 5 * math.sqrt(2) * se
-    assert abs(np.mean(g**4) - 3) < 5 * math.sqrt(96) * se
-    assert not np.array_equal(seed_states(2, 0, 1, 5)[0], seed_states(2, 1, 1, 5)[0])
+    assert not np.array_equal(lane_states(4, 0, 1, 5), lane_states(4, 1, 1, 5))
+    np.testing.assert_array_equal(lane_states(4, 3, 1, 5), lane_states(4, 3, 1, 5))
+
+
+def test_free_particle_kernel_exact_statistics():
+    """eps = 0: BAOAB's O step is exact, so the velocity stays Maxwellian at T / mu and the
+    mean displacement is zero (and v_x(t) decorrelates with time mu)."""
+    n, T, mu = 20_000, 0.3, 1.4
+    st = lane_states(n, 0, 2, 9)
+    x = np.zeros(n)
+    v = maxwell(st, n, math.sqrt(T / mu))
+    advance(x, v, st, 400, 0.05, mu, 0.0, 0.0, T)
+    assert np.var(v) == pytest.approx(T / mu, rel=5 * math.sqrt(2 / n))
+    # <x^2> of an Ornstein-Uhlenbeck velocity process, t = 20: 2 T (t - mu (1 - e^{-t/mu}))
+    t = 400 * 0.05
+    msd = 2 * T * (t - mu * (1 - math.exp(-t / mu)))
+    assert np.mean(x**2) == pytest.approx(msd, rel=6 * math.sqrt(2 / n) + 0.01)  # + O(h^2) splitting
 
 
 def test_config_grid_and_describe(rolling_cfg):

@@ -49,68 +49,124 @@ QMAX = 23.0  # bridge kill probabilities below e^-23 (1e-10) are not drawn
 _MASK52 = np.uint64(0x000FFFFFFFFFFFFF)
 
 
-def _make_step(model: int, scheme: int):
-    """(fast, guarded) jitted steps specialised at compile time to one model and scheme.
+# Step functions, one pair per (model, scheme), written out at module level (numba's
+# on-disk cache needs importable, non-closure globals).
+#   fast(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig) -> (q_next, q_predictor): the
+#       plain scheme, used in the vectorised sweep wherever the guard is inactive.
+#   guarded(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta) -> q_next: the same
+#       step with the curvature guard; identical to `fast` wherever dt k <= theta (g = 1
+#       exactly), used for the rare flagged lanes.
+# model 0: q = x; model 1: q = y = x^2/2 (x = sqrt(2 y), Ito drift ito_beta / x^2).
 
-    fast(q, z, ...) -> (q_next, q_predictor): the plain scheme, used in the vectorised
-    sweep wherever the guard is inactive (q and the predictor below q_hi).
-    guarded(q, z, ...) -> q_next: the same step with the curvature guard; identical to
-    `fast` wherever dt k <= theta (g = 1 exactly), used for the rare flagged lanes.
-    """
 
-    @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-    def drift(q, c5, c3, c2, c1, cm, ito_beta, qmin):
-        q = max(q, qmin)
-        x = q if model == 0 else math.sqrt(2.0 * q)
-        ix = 1.0 / x
-        ix2 = ix * ix
-        x2 = x * x
-        du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
-        if model == 0:
-            return -du
-        return -du + ito_beta * ix2
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _drift0(q, c5, c3, c2, c1, cm, ito_beta, qmin):
+    x = max(q, qmin)
+    ix2 = 1.0 / (x * x)
+    x2 = x * x
+    return -(5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2)
 
-    @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-    def drift_curv(q, c5, c3, c2, c1, cm, ito_beta, qmin):
-        q = max(q, qmin)
-        x = q if model == 0 else math.sqrt(2.0 * q)
-        ix = 1.0 / x
-        ix2 = ix * ix
-        x2 = x * x
-        du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
-        d2u = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
-        if model == 0:
-            return -du, d2u
-        return -du + ito_beta * ix2, d2u * ix + 2.0 * ito_beta * ix2 * ix2
 
-    @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-    def fast(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
-        f = drift(q, c5, c3, c2, c1, cm, ito_beta, qmin)
-        noise = sig * z
-        qn = q + f * dt + noise
-        if scheme == 1:
-            f2 = drift(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
-            return q + 0.5 * (f + f2) * dt + noise, qn
-        return qn, qn
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _drift1(q, c5, c3, c2, c1, cm, ito_beta, qmin):
+    x = math.sqrt(2.0 * max(q, qmin))
+    ix2 = 1.0 / (x * x)
+    x2 = x * x
+    return -(5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2) + ito_beta * ix2
 
-    @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-    def guarded(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
-        f, k = drift_curv(q, c5, c3, c2, c1, cm, ito_beta, qmin)
-        g = 1.0 / (1.0 + max(0.0, dt * k - theta))
-        noise = sig * z
-        qn = q + g * f * dt + noise
-        if scheme == 1:
-            f2, k2 = drift_curv(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
-            g2 = 1.0 / (1.0 + max(0.0, dt * k2 - theta))
-            qn = q + 0.5 * (g * f + g2 * f2) * dt + noise
-        return qn
 
-    return fast, guarded
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _dc0(q, c5, c3, c2, c1, cm, ito_beta, qmin):
+    x = max(q, qmin)
+    ix = 1.0 / x
+    ix2 = ix * ix
+    x2 = x * x
+    du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
+    d2u = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
+    return -du, d2u
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _dc1(q, c5, c3, c2, c1, cm, ito_beta, qmin):
+    x = math.sqrt(2.0 * max(q, qmin))
+    ix = 1.0 / x
+    ix2 = ix * ix
+    x2 = x * x
+    du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
+    d2u = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
+    return -du + ito_beta * ix2, d2u * ix + 2.0 * ito_beta * ix2 * ix2
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _fast00(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
+    qn = q + _drift0(q, c5, c3, c2, c1, cm, ito_beta, qmin) * dt + sig * z
+    return qn, qn
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _fast01(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
+    f = _drift0(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+    noise = sig * z
+    qp = q + f * dt + noise
+    f2 = _drift0(qp, c5, c3, c2, c1, cm, ito_beta, qmin)
+    return q + 0.5 * (f + f2) * dt + noise, qp
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _guarded00(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
+    f, k = _dc0(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+    g = 1.0 / (1.0 + max(0.0, dt * k - theta))
+    return q + g * f * dt + sig * z
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _guarded01(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
+    f, k = _dc0(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+    g = 1.0 / (1.0 + max(0.0, dt * k - theta))
+    noise = sig * z
+    qn = q + g * f * dt + noise
+    f2, k2 = _dc0(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
+    g2 = 1.0 / (1.0 + max(0.0, dt * k2 - theta))
+    return q + 0.5 * (g * f + g2 * f2) * dt + noise
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _fast10(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
+    qn = q + _drift1(q, c5, c3, c2, c1, cm, ito_beta, qmin) * dt + sig * z
+    return qn, qn
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _fast11(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
+    f = _drift1(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+    noise = sig * z
+    qp = q + f * dt + noise
+    f2 = _drift1(qp, c5, c3, c2, c1, cm, ito_beta, qmin)
+    return q + 0.5 * (f + f2) * dt + noise, qp
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _guarded10(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
+    f, k = _dc1(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+    g = 1.0 / (1.0 + max(0.0, dt * k - theta))
+    return q + g * f * dt + sig * z
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _guarded11(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
+    f, k = _dc1(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+    g = 1.0 / (1.0 + max(0.0, dt * k - theta))
+    noise = sig * z
+    qn = q + g * f * dt + noise
+    f2, k2 = _dc1(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
+    g2 = 1.0 / (1.0 + max(0.0, dt * k2 - theta))
+    return q + 0.5 * (g * f + g2 * f2) * dt + noise
 
 
 #: (model, scheme) -> (fast, guarded); model 0 = x (overdamped), 1 = y
 #: (contact_overdamped); scheme 0 = Euler-Maruyama, 1 = Heun
-STEPS = {(m, s): _make_step(m, s) for m in (0, 1) for s in (0, 1)}
+STEPS = {(0, 0): (_fast00, _guarded00), (0, 1): (_fast01, _guarded01),
+         (1, 0): (_fast10, _guarded10), (1, 1): (_fast11, _guarded11)}
 
 
 def guard_threshold(c, model: int, ito_beta: float, dt: float, theta: float, x_from: float,
@@ -129,7 +185,7 @@ def guard_threshold(c, model: int, ito_beta: float, dt: float, theta: float, x_f
     return float(xh if model == 0 else 0.5 * xh * xh)
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+@nb.njit(error_model="numpy", fastmath=_FM)
 def run_batch(fast, guarded, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
               q_hi, out_t, out_cens):
     """Run n_traj trajectories to absorption or censoring; return trajectory-steps done.
@@ -265,3 +321,37 @@ def run_batch(fast, guarded, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
                     j += 1
             Le = max(j, 8)
     return steps
+
+
+# Cached entry points, one per (model, scheme): their signatures hold plain types only
+# (numba's on-disk cache cannot key on function-typed arguments), and the step
+# functions are globals, compiled and inlined into each kernel.
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+def run_x_euler(state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi, out_t, out_cens):
+    return run_batch(_fast00, _guarded00, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi,
+                     out_t, out_cens)
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+def run_x_heun(state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi, out_t, out_cens):
+    return run_batch(_fast01, _guarded01, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi,
+                     out_t, out_cens)
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+def run_y_euler(state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi, out_t, out_cens):
+    return run_batch(_fast10, _guarded10, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi,
+                     out_t, out_cens)
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+def run_y_heun(state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi, out_t, out_cens):
+    return run_batch(_fast11, _guarded11, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi,
+                     out_t, out_cens)
+
+
+#: (model, scheme) -> cached kernel (state, c, ito, q0, b, qw, beta, dt, n_max, n_traj,
+#: bridge, theta, q_hi, out_t, out_cens) -> trajectory-steps
+KERNELS = {(0, 0): run_x_euler, (0, 1): run_x_heun, (1, 0): run_y_euler, (1, 1): run_y_heun}

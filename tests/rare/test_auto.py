@@ -1,0 +1,75 @@
+"""`method: auto`: the choice per row, bit-identity with the serving method, HDF5 column
+`served_by`, the dry-run listing, and config errors of the `ams:` section."""
+import io
+
+import numpy as np
+import pytest
+
+from noisecontact.config import parse_config
+from noisecontact.errors import ConfigError
+from noisecontact.methods import get_method
+from noisecontact.rates import auto
+
+from rare_helpers import BASE, make_config
+
+
+def test_auto_uses_the_exact_quadrature_for_overdamped():
+    cfg = make_config([3.0, 30.0], methods="[auto]")
+    rows = cfg.grid()
+    res = get_method("auto").run(cfg, rows)
+    ref = get_method("mfpt").run(cfg, rows)
+    assert list(res.columns["served_by"]) == [b"mfpt", b"mfpt"]
+    np.testing.assert_array_equal(res.columns["log_rate"], ref.columns["log_rate"])
+    assert np.all(res.columns["rate_stderr"] == 0)
+
+
+def test_auto_picks_brute_force_at_low_and_ams_at_high_barrier():
+    cfg = make_config([3.0, 14.0], model="underdamped", tau_L=0.0005, target=0.1, methods="[auto]")
+    rows = cfg.grid()
+    names, est = auto.choose(cfg, rows)
+    assert list(names) == ["langevin", "ams"]
+    assert np.all(est > 0)
+    res = get_method("auto").run(cfg, rows)
+    assert list(res.columns["served_by"]) == [b"langevin", b"ams"]
+    # each row is the serving method's own number (same seeds, derived from the row index)
+    lv = get_method("langevin").run(cfg, rows.take([0]))
+    am = get_method("ams").run(cfg, rows.take([1]))
+    assert res.columns["log_rate"][0] == lv.columns["log_rate"][0]
+    assert res.columns["log_rate"][1] == am.columns["log_rate"][0]
+    assert np.all(np.isfinite(res.columns["log_rate_stderr"]))
+    assert np.all(res.columns["log_rate_stderr"] <= 0.1 * 1.2)
+    lines = auto.dry_run_lines(cfg, rows)
+    assert any("auto -> ams" in s for s in lines) and any("auto -> langevin" in s for s in lines)
+
+
+def test_sweep_writes_served_by(tmp_path):
+    from noisecontact.store import read_results
+    from noisecontact.sweep.executors import SerialPool
+    from noisecontact.sweep.run import run_sweep
+
+    cfg = make_config([4.0, 12.0], methods="[auto, ams, mfpt]", target=0.2)
+    out = tmp_path / "a.h5"
+    run_sweep(cfg, out, pool=SerialPool(), quiet=True, warn_stream=io.StringIO())
+    r = read_results(out)
+    assert list(r.tables["auto"]["served_by"]) == [b"mfpt", b"mfpt"]
+    t = r.tables["ams"]
+    assert np.all(t["n_levels"] > 0) and np.all(t["n_steps"] > 0)
+    d = (t["log_rate"] - r.tables["mfpt"]["log_rate"]) / t["log_rate_stderr"]
+    assert np.all(np.abs(d) < 3 + 0.005 / t["log_rate_stderr"])
+
+
+@pytest.mark.parametrize("aextra, key", [
+    ("particles: 10, kill: 10", "ams.kill"),
+    ("region_kT: 2.0, interface_kT: 1.0", "ams.interface_kT"),
+    ("particles: 1", "ams.particles"),
+    ("score: energy", "ams.score"),
+    ("partcles: 5", "ams"),
+])
+def test_ams_config_errors_name_the_key(aextra, key):
+    with pytest.raises(ConfigError) as e:
+        cfg = make_config(10.0, aextra=aextra)
+        rows = cfg.grid()
+        from noisecontact.langevin import ams
+
+        ams.prepare(cfg.setup, cfg.section("langevin"), cfg.section("ams"), rows.reduced_load[0], rows.K[0])
+    assert key in str(e.value)

@@ -86,9 +86,9 @@ class AMSOptions:
     position | energy (underdamped only).
     """
 
-    particles: int = 100
+    particles: int = 200
     kill: int = 1
-    flux_cycles: int = 200
+    flux_cycles: int = 400
     min_replicas: int = 10
     max_replicas: int = 2000
     region_kT: float = 1.0
@@ -634,7 +634,10 @@ def run_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: float
     lp = np.array([r["log_p"] for r in ok]) if ok else np.array([math.nan])
     m = np.max(lp) if np.any(np.isfinite(lp)) else math.nan
     log_p = float(m + math.log(np.mean(np.exp(lp - m)))) if math.isfinite(m) else math.nan
-    z = 1.959963984540054
+    from scipy import stats
+
+    # CI: Student t with (replicas - 1) degrees of freedom on log rate (jackknife se)
+    z = float(stats.t.ppf(0.5 + 0.5 * lopts.ci_level, max(len(ok) - 1, 1)))
     return dict(
         log_rate=log_rate, log_rate_stderr=se,
         rate=math.exp(log_rate) if math.isfinite(log_rate) and log_rate < 700 else (0.0 if log_rate == log_rate else math.nan),
@@ -701,8 +704,8 @@ def rows_to_columns(config, rows, per_row: list[dict]) -> tuple[dict, list[str]]
     cols = rate_columns(log_rate)
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):
         cols["rate_stderr"] = cols["rate"] * se
-        columns["rate_ci_low"] = np.exp(log_rate - 1.959963984540054 * se)
-        columns["rate_ci_high"] = np.exp(log_rate + 1.959963984540054 * se)
+        columns["rate_ci_low"] = np.exp(np.array([r["log_rate_ci_low"] for r in per_row], dtype=float))
+        columns["rate_ci_high"] = np.exp(np.array([r["log_rate_ci_high"] for r in per_row], dtype=float))
     columns.update(cols)
     for name in EXTRA_COLUMNS:
         if name in ("rate_ci_low", "rate_ci_high"):
@@ -734,7 +737,7 @@ def run_ams(config, rows) -> MethodResult:
 
 
 #: measured AMS throughput (steps per CPU-second, scalar kernel; scripts/bench_rare.py)
-STEPS_PER_CPU_S = 2.0e7
+STEPS_PER_CPU_S = 1.1e7
 
 
 def _cost(config, rows):

@@ -185,10 +185,130 @@ def guard_threshold(c, model: int, ito_beta: float, dt: float, theta: float, x_f
     return float(xh if model == 0 else 0.5 * xh * xh)
 
 
-@nb.njit(error_model="numpy", fastmath=_FM)
-def run_batch(fast, guarded, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _fast_m0(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2):
+    """Branch-free x step for the sweep: Euler (w1, w2) = (1, 0), Heun (1/2, 1/2)."""
+    f = _drift0(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+    noise = sig * z
+    qp = q + f * dt + noise
+    f2 = _drift0(qp, c5, c3, c2, c1, cm, ito_beta, qmin)
+    return q + (w1 * f + w2 * f2) * dt + noise, qp
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _fast_m1(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2):
+    """The same in y = x^2/2."""
+    f = _drift1(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+    noise = sig * z
+    qp = q + f * dt + noise
+    f2 = _drift1(qp, c5, c3, c2, c1, cm, ito_beta, qmin)
+    return q + (w1 * f + w2 * f2) * dt + noise, qp
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _sweep0(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2,
+            b, qw, inv_ddt, n_max, bridge, q_hi):
+    """One vectorised sweep over lanes [0, Le) (model 0: q = x); returns the flag count."""
+    nflag = 0
+    for l in range(Le):
+        s0 = state[0, l]
+        s1 = state[1, l]
+        s2 = state[2, l]
+        s3 = state[3, l]
+        r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
+        t = s1 << np.uint64(17)
+        s2 ^= s0
+        s3 ^= s1
+        s1 ^= s2
+        s0 ^= s3
+        s2 ^= t
+        s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
+        state[0, l] = s0
+        state[1, l] = s1
+        state[2, l] = s2
+        state[3, l] = s3
+        idx = np.int64(r & np.uint64(0xFF))
+        rr = r >> np.uint64(8)
+        rabs = (rr >> np.uint64(1)) & _MASK52
+        z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
+        raw[l] = r
+        x = q[l]
+        qo[l] = x
+        xn, xp = _fast_m0(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2)
+        a = age[l] + 1
+        age[l] = a
+        qq = (x - b) * (xn - b) * inv_ddt
+        ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
+        fl = ((rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
+              | (max(x, xp) > q_hi))
+        flag[l] = fl
+        nflag += fl
+        q[l] = xn
+    return nflag
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _sweep1(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2,
+            b, qw, inv_ddt, n_max, bridge, q_hi):
+    """One vectorised sweep over lanes [0, Le) (model 1: q = y = x^2/2); returns the flag count."""
+    nflag = 0
+    for l in range(Le):
+        s0 = state[0, l]
+        s1 = state[1, l]
+        s2 = state[2, l]
+        s3 = state[3, l]
+        r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
+        t = s1 << np.uint64(17)
+        s2 ^= s0
+        s3 ^= s1
+        s1 ^= s2
+        s0 ^= s3
+        s2 ^= t
+        s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
+        state[0, l] = s0
+        state[1, l] = s1
+        state[2, l] = s2
+        state[3, l] = s3
+        idx = np.int64(r & np.uint64(0xFF))
+        rr = r >> np.uint64(8)
+        rabs = (rr >> np.uint64(1)) & _MASK52
+        z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
+        raw[l] = r
+        x = q[l]
+        qo[l] = x
+        xn, xp = _fast_m1(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2)
+        a = age[l] + 1
+        age[l] = a
+        qq = (x - b) * (xn - b) * inv_ddt
+        ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
+        fl = ((rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
+              | (max(x, xp) > q_hi))
+        flag[l] = fl
+        nflag += fl
+        q[l] = xn
+    return nflag
+
+
+@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+def _guarded(model, scheme, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
+    if model == 0:
+        if scheme == 0:
+            return _guarded00(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+        return _guarded01(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+    if scheme == 0:
+        return _guarded10(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+    return _guarded11(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
               q_hi, out_t, out_cens):
     """Run n_traj trajectories to absorption or censoring; return trajectory-steps done.
+
+    model (0: x, 1: y) selects one of two vectorised sweeps (the branch is outside the
+    lane loop); scheme (0: Euler, 1: Heun) enters the sweep as arithmetic weights (one
+    cached kernel for all cases; Euler pays for an unused second drift evaluation) and
+    selects the exact guarded step in the rare pass.
 
     state: (4, L) lane generators (advanced in place).  out_t[i] (time units of the
     model) and out_cens[i] (1 if censored at n_max steps) for trajectory i.
@@ -197,6 +317,7 @@ def run_batch(fast, guarded, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
     c5, c3, c2, c1, cm = c[0], c[1], c[2], c[3], c[4]
     ito_beta = ito / beta
     qmin = 0.5 * b
+    w1, w2 = (1.0, 0.0) if scheme == 0 else (0.5, 0.5)
     sig = math.sqrt(2.0 * dt / beta)
     inv_ddt = beta / dt
     q = np.full(L, q0)
@@ -218,40 +339,13 @@ def run_batch(fast, guarded, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
             age[l] = -never
     steps = 0
     while active > 0:
-        nflag = 0
-        for l in range(Le):  # the vectorised sweep: RNG + step + flags
-            s0 = state[0, l]
-            s1 = state[1, l]
-            s2 = state[2, l]
-            s3 = state[3, l]
-            r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
-            t = s1 << np.uint64(17)
-            s2 ^= s0
-            s3 ^= s1
-            s1 ^= s2
-            s0 ^= s3
-            s2 ^= t
-            s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
-            state[0, l] = s0
-            state[1, l] = s1
-            state[2, l] = s2
-            state[3, l] = s3
-            idx = np.int64(r & np.uint64(0xFF))
-            rr = r >> np.uint64(8)
-            rabs = (rr >> np.uint64(1)) & _MASK52
-            z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
-            raw[l] = r
-            x = q[l]
-            qo[l] = x
-            xn, xp = fast(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig)
-            a = age[l] + 1
-            age[l] = a
-            qq = (x - b) * (xn - b) * inv_ddt
-            ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
-            fl = (rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX) | (max(x, xp) > q_hi)
-            flag[l] = fl
-            nflag += fl
-            q[l] = xn
+        # the vectorised sweep (RNG + step + flags); the model branch sits outside the lane loop
+        if model == 0:
+            nflag = _sweep0(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig,
+                            w1, w2, b, qw, inv_ddt, n_max, bridge, q_hi)
+        else:
+            nflag = _sweep1(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig,
+                            w1, w2, b, qw, inv_ddt, n_max, bridge, q_hi)
         steps += active
         if nflag == 0:
             continue
@@ -271,7 +365,7 @@ def run_batch(fast, guarded, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
             else:
                 z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64((r >> np.uint64(8)) & np.uint64(1))))
             # the guarded step equals the fast one wherever the guard is inactive
-            xn = guarded(xo_l, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+            xn = _guarded(model, scheme, xo_l, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
             q[l] = xn
             if (qw - xo_l) * (qw - xn) * inv_ddt < QMAX:
                 # exact reflection for a constant drift over the step (Skorokhod map of
@@ -323,35 +417,14 @@ def run_batch(fast, guarded, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
     return steps
 
 
-# Cached entry points, one per (model, scheme): their signatures hold plain types only
-# (numba's on-disk cache cannot key on function-typed arguments), and the step
-# functions are globals, compiled and inlined into each kernel.
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
-def run_x_euler(state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi, out_t, out_cens):
-    return run_batch(_fast00, _guarded00, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi,
-                     out_t, out_cens)
+def kernel(model: int, scheme: int):
+    """The batch runner for one (model, scheme): (state, c, ito, q0, b, qw, beta, dt, n_max,
+    n_traj, bridge, theta, q_hi, out_t, out_cens) -> trajectory-steps."""
+    def run(*args):
+        return run_batch(model, scheme, *args)
+    return run
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
-def run_x_heun(state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi, out_t, out_cens):
-    return run_batch(_fast01, _guarded01, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi,
-                     out_t, out_cens)
-
-
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
-def run_y_euler(state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi, out_t, out_cens):
-    return run_batch(_fast10, _guarded10, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi,
-                     out_t, out_cens)
-
-
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
-def run_y_heun(state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi, out_t, out_cens):
-    return run_batch(_fast11, _guarded11, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta, q_hi,
-                     out_t, out_cens)
-
-
-#: (model, scheme) -> cached kernel (state, c, ito, q0, b, qw, beta, dt, n_max, n_traj,
-#: bridge, theta, q_hi, out_t, out_cens) -> trajectory-steps
-KERNELS = {(0, 0): run_x_euler, (0, 1): run_x_heun, (1, 0): run_y_euler, (1, 1): run_y_heun}
+KERNELS = {(m, s): kernel(m, s) for m in (0, 1) for s in (0, 1)}

@@ -486,12 +486,13 @@ def score_levels(problem, s: float, landscape, aopts: AMSOptions) -> tuple[float
     return zA, max(z1, 1.5 * zA)
 
 
-def _replica(fam, step, prm, q0, zA, z1, aopts, max_steps, ss, cap0=1024):
+def _replica(fam, step, prm, q0, zA, z1, aopts, max_steps, ss, cap0=1024, N=None, nc=None):
     """One replica: flux run + AMS run.  Returns a dict of raw counts (steps units)."""
     cap = cap0
+    N = aopts.particles if N is None else N
+    nc = aopts.flux_cycles if nc is None else nc
     while True:
         st = rng.seed_lanes(ss, 1)
-        nc = aopts.flux_cycles
         ent_q = np.empty(nc)
         ent_v = np.empty(nc)
         fo = np.zeros(8)
@@ -499,7 +500,6 @@ def _replica(fam, step, prm, q0, zA, z1, aopts, max_steps, ss, cap0=1024):
         n_ent = int(fo[6])
         if n_ent == 0:
             raise RuntimeError("ams: flux run found no interface entry within the step budget")
-        N = aopts.particles
         rq = np.empty((N, cap))
         rv = np.empty((N, cap))
         rs = np.empty((N, cap))
@@ -593,11 +593,12 @@ def run_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: float
     # running error estimate dips below the target would bias the reported error low.
     goal = aopts.min_replicas
     stages = 0
+    N, nc = replica_size(rs, aopts)
     while not stop:
         while len(reps) < goal:
             ss = np.random.SeedSequence([AMS_ID, int(row_index), len(reps), int(seed)])
             rep = _replica(rs.fam, rs.step, rs.prm, rs.problem.q0, rs.zA, rs.z1, aopts,
-                           max(budget - steps, 1e3), ss)
+                           max(budget - steps, 1e3), ss, N=N, nc=nc)
             reps.append(rep)
             steps += rep["flux_steps"] + rep["ams_steps"]
             if rep["code"] == 2 or rep["truncated"] or steps >= budget:
@@ -643,7 +644,7 @@ def run_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: float
         rate=math.exp(log_rate) if math.isfinite(log_rate) and log_rate < 700 else (0.0 if log_rate == log_rate else math.nan),
         log_p_reach=log_p,
         cycle_time=(sum(r["fail_steps"] for r in ok) / n_fail * rs.dt * tu) if n_fail else math.nan,
-        n_replicas=len(reps), n_particles=aopts.particles,
+        n_replicas=len(reps), n_particles=N,
         n_levels=float(np.mean([r["levels"] for r in ok])) if ok else math.nan,
         n_steps=int(steps), dt=rs.dt * tu, k_dt=rs.dt * rs.problem.k_scale,
         z_region=rs.zA, z_interface=rs.z1, bias_bound=lopts.max_bias,
@@ -651,6 +652,27 @@ def run_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: float
         log_rate_ci_low=log_rate - z * se if se == se else math.nan,
         log_rate_ci_high=log_rate + z * se if se == se else math.nan,
     )
+
+
+#: particles per unit of ln(1/p): keeps the per-replica relative variance of p_hat near
+#: 1/8, so that replica estimates are not heavy-tailed and the jackknife error holds
+PARTICLES_PER_LN_P = 8
+
+
+def _ln_inv_p_est(rs) -> float:
+    pb = rs.problem
+    return max(0.0, math.log(max(pb.T_pred * max(pb.k_scale, 1e-12) / 4.0, 1.0)))
+
+
+def replica_size(rs, aopts) -> tuple[int, int]:
+    """(N, flux cycles) per replica: N = max(ams.particles, 8 ln(1/p_est)) (rounded up to
+    a multiple of 10; p_est from the predicted MFPT, a deterministic function of the row),
+    flux cycles scaled by the same factor."""
+    N = aopts.particles
+    want = PARTICLES_PER_LN_P * _ln_inv_p_est(rs)
+    if want > N:
+        N = int(10 * math.ceil(want / 10))
+    return N, int(math.ceil(aopts.flux_cycles * N / aopts.particles))
 
 
 def expected_steps(setup, lopts, aopts, s: float, K: float, target: float) -> float:
@@ -664,9 +686,10 @@ def expected_steps(setup, lopts, aopts, s: float, K: float, target: float) -> fl
     exc = max(20.0, 4.0 / (k_well * rs.dt))
     if pb.model == "underdamped":
         exc *= max(1.0, math.sqrt(pb.eps * pb.k_scale))
-    ln_inv_p = max(0.0, math.log(max(pb.T_pred * k_well / 4.0, 1.0)))
-    per_rep = exc * (aopts.flux_cycles + aopts.particles * (1.0 + ln_inv_p / aopts.kill))
-    relvar = 2.0 / aopts.flux_cycles + 1.5 * (1.0 + ln_inv_p) / aopts.particles
+    ln_inv_p = _ln_inv_p_est(rs)
+    N, nc = replica_size(rs, aopts)
+    per_rep = exc * (nc + N * (1.0 + ln_inv_p / aopts.kill))
+    relvar = 2.0 / nc + 1.5 * (1.0 + ln_inv_p) / N
     reps = max(aopts.min_replicas, relvar / target**2)
     return per_rep * reps
 

@@ -59,6 +59,7 @@ from ..rates.common import contact_scales, rate_columns
 from . import rng
 from .rng import next_double, normal
 from .steppers import overdamped as od
+from .steppers import contact as ct
 from .steppers import underdamped as ud
 
 AMS_ID = 0x616D7331  # "ams1"
@@ -83,7 +84,7 @@ class AMSOptions:
     A and Sigma as energies above the well in kT_eff (clipped to at most 0.25 / 0.5 of
     the well-to-barrier distance); target_rel_error and max_steps default to the
     `langevin:` values; score: auto (energy for underdamped, position otherwise) |
-    position | energy (underdamped only).
+    position | energy (underdamped and contact only).
     """
 
     particles: int = 200
@@ -145,7 +146,8 @@ register_section("ams", parse_ams)
 _P_C, _P_ITO, _P_QMIN, _P_DT, _P_SIG, _P_TH, _P_QW, _P_B, _P_IDD, _P_BR = 0, 5, 6, 7, 8, 9, 10, 11, 12, 13
 _P_HK, _P_H2E, _P_HH, _P_CFR, _P_SV, _P_VTH = 14, 15, 16, 17, 18, 19
 _P_ES, _P_U2, _P_DU, _P_X1, _P_EPS, _P_ZB = 20, 21, 22, 23, 24, 25
-_NPRM = 26
+_P_E, _P_BETA = 26, 31  # contact: dc/ds (5 slots), beta_c
+_NPRM = 32
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=_FM)
@@ -159,7 +161,11 @@ def _score(q, v, prm, q0, den):
         return sp
     x = q
     u = prm[0] * x**5 + prm[1] * x**3 + prm[2] * x * x + prm[3] * x + prm[4] / x
-    e = (u + 0.5 * prm[_P_EPS] * v * v - prm[_P_U2]) / prm[_P_DU]
+    if prm[_P_ES] == 1.0:
+        kin = 0.5 * prm[_P_EPS] * v * v
+    else:  # contact: momentum v = mu(x) x', kinetic energy v^2 / (2 mu)
+        kin = 0.5 * v * v / ct._mu(max(x, prm[_P_QMIN]), prm[_P_E:_P_E + 5], prm[_P_EPS])
+    e = (u + kin - prm[_P_U2]) / prm[_P_DU]
     return prm[_P_ZB] * min(1.0, max(0.0, e))
 
 
@@ -197,9 +203,36 @@ def _one_step(fam, step, q, v, st, prm):
             if qq < QMAX:
                 hit = next_double(st, 0) < math.exp(-qq)
         return qn, 0.0, hit
-    xn, vn = ud._step(q, v, z, c5, c3, c2, c1, cm, prm[_P_QMIN], prm[_P_HK], prm[_P_H2E], prm[_P_TH],
-                      prm[_P_HH], prm[_P_CFR], prm[_P_SV], prm[_P_QW])
-    return xn, vn, xn <= b
+    if fam == 1:
+        xn, vn = ud._step(q, v, z, c5, c3, c2, c1, cm, prm[_P_QMIN], prm[_P_HK], prm[_P_H2E], prm[_P_TH],
+                          prm[_P_HH], prm[_P_CFR], prm[_P_SV], prm[_P_QW])
+        return xn, vn, xn <= b
+    # family 2, the inertial contact model: the operations of steppers.contact.run_batch
+    c = prm[0:5]
+    e = prm[_P_E:_P_E + 5]
+    eps = prm[_P_EPS]
+    xmin = prm[_P_QMIN]
+    hh = prm[_P_HH]
+    dt = prm[_P_DT]
+    th = prm[_P_TH]
+    xx = q
+    pp = v
+    f, k = ct._du(max(xx, xmin), c)
+    mu = ct._mu(max(xx, xmin), e, eps)
+    pp -= hh * f / (1.0 + max(0.0, dt * dt * k / mu - th))
+    xx, pp = ct._geodesic(xx, pp, e, eps, hh, xmin)
+    xc = max(xx, xmin)
+    mu = ct._mu(xc, e, eps)
+    cf = math.exp(-dt * xc / mu)
+    pp = cf * pp + math.sqrt(max(0.0, 1.0 - cf * cf) * mu / (prm[_P_BETA] * xc)) * z
+    xx, pp = ct._geodesic(xx, pp, e, eps, hh, xmin)
+    if xx > prm[_P_QW]:
+        xx = 2.0 * prm[_P_QW] - xx
+        pp = -pp
+    f, k = ct._du(max(xx, xmin), c)
+    mu = ct._mu(max(xx, xmin), e, eps)
+    pp -= hh * f / (1.0 + max(0.0, dt * dt * k / mu - th))
+    return xx, pp, xx <= b
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_FM)
@@ -210,7 +243,7 @@ def flux_run(fam, step, prm, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, 
     den = q0 - b
     vth = prm[_P_VTH]
     q = q0
-    v = vth * normal(st, 0) if fam == 1 else 0.0
+    v = vth * normal(st, 0) if fam >= 1 else 0.0
     in_a = True
     phase = 0
     t = 0
@@ -232,7 +265,7 @@ def flux_run(fam, step, prm, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, 
                 n_succ += 1
                 succ_steps += t - cyc0
             q = q0
-            v = vth * normal(st, 0) if fam == 1 else 0.0
+            v = vth * normal(st, 0) if fam >= 1 else 0.0
             in_a = True
             phase = 0
             t = 0
@@ -407,8 +440,10 @@ def _family(model: str) -> int:
         return 0
     if model == "underdamped":
         return 1
+    if model == "contact":
+        return 2
     raise ConfigError("langevin.model", f"AMS has no kernel for model {model!r} "
-                                        "(supported: overdamped, underdamped, contact_overdamped)")
+                                        "(supported: overdamped, underdamped, contact, contact_overdamped)")
 
 
 def _params(problem, opts, dt: float, score: str = "position", landscape=None, s: float = 0.0):
@@ -427,6 +462,23 @@ def _params(problem, opts, dt: float, score: str = "position", landscape=None, s
     prm[_P_IDD] = problem.beta / dt
     prm[_P_BR] = 1.0 if (fam == 0 and opts.crossing_correction) else 0.0
     step = 2 * (0 if problem.model == "overdamped" else 1) + (1 if opts.scheme == "heun" else 0)
+    if fam == 2:
+        prm[_P_BR] = 0.0
+        prm[_P_HH] = 0.5 * dt
+        prm[_P_EPS] = problem.eps
+        prm[_P_E:_P_E + 5] = problem.e
+        prm[_P_BETA] = problem.beta
+        mu0 = float(ct._mu(problem.q0, np.asarray(problem.e, dtype=float), problem.eps))
+        prm[_P_VTH] = math.sqrt(mu0 / (problem.beta * problem.q0))  # Maxwell, local temperature
+        if score == "energy":
+            eq = landscape.equilibria(np.array([s]))
+            x1, x2 = float(eq.x1[0]), float(eq.x2[0])
+            u2 = float(reduced_energy(problem.c, x2))
+            prm[_P_ES] = 2.0
+            prm[_P_U2] = u2
+            prm[_P_DU] = float(reduced_energy(problem.c, x1)) - u2
+            prm[_P_X1] = x1
+            prm[_P_ZB] = (problem.q0 - x1) / (problem.q0 - problem.b)
     if fam == 1:
         eps = problem.eps
         cfr = math.exp(-dt / eps)
@@ -447,6 +499,15 @@ def _params(problem, opts, dt: float, score: str = "position", landscape=None, s
             prm[_P_EPS] = eps
             prm[_P_ZB] = (problem.q0 - x1) / (problem.q0 - problem.b)
     return prm, step, fam
+
+
+def _score_kind(model: str, aopts: AMSOptions) -> str:
+    """auto: the energy score for `underdamped` (weak friction: energy diffusion), the
+    position score otherwise (the contact model at the paper's c_f is strongly damped:
+    position agreed with brute force at 5 and 8 kT_c, docs/sections/rare.md)."""
+    if aopts.score == "auto":
+        return "energy" if model == "underdamped" else "position"
+    return aopts.score
 
 
 def score_levels(problem, s: float, landscape, aopts: AMSOptions) -> tuple[float, float]:
@@ -476,7 +537,7 @@ def score_levels(problem, s: float, landscape, aopts: AMSOptions) -> tuple[float
         return 0.5 * (lo + hi)
 
     zb = z_of(x1)
-    if problem.model == "underdamped" and aopts.score != "position":
+    if _score_kind(problem.model, aopts) == "energy":
         bdu = problem.beta * (float(reduced_energy(c, x1)) - u2)
         zA = zb * min(aopts.region_kT / bdu, 0.25)
         z1 = zb * min(aopts.interface_kT / bdu, 0.5)
@@ -518,7 +579,7 @@ def _replica(fam, step, prm, q0, zA, z1, aopts, max_steps, ss, cap0=1024, N=None
     log_p = ao[0] + (math.log(ao[1] / N) if ao[1] > 0 else -math.inf)
     return dict(n_fail=fo[0], fail_steps=fo[1], n_succ=fo[2], succ_steps=fo[7], t0_steps=fo[3],
                 n_t0=fo[4], flux_steps=fo[5], n_entries=n_ent, log_p=log_p, levels=ao[2],
-                ams_steps=ao[3], react_steps=ao[4], code=int(ao[5]), truncated=n_ent < aopts.flux_cycles)
+                ams_steps=ao[3], react_steps=ao[4], code=int(ao[5]), truncated=n_ent < nc)
 
 
 def _pooled_log_T(reps: list[dict], dt: float) -> float:
@@ -527,7 +588,6 @@ def _pooled_log_T(reps: list[dict], dt: float) -> float:
     fail = sum(r["fail_steps"] for r in reps)
     n_t0 = sum(r["n_t0"] for r in reps)
     t0 = sum(r["t0_steps"] for r in reps) / max(n_t0, 1)
-    ps = np.array([math.exp(r["log_p"]) if r["log_p"] > -700 else 0.0 for r in reps])
     lp = np.array([r["log_p"] for r in reps])
     # mean of p in log space (p may be far below 1e-300)
     if np.all(np.isneginf(lp)):
@@ -537,7 +597,6 @@ def _pooled_log_T(reps: list[dict], dt: float) -> float:
     w = np.exp(lp - m)
     tau_s = float(np.sum(w * np.array([r["react_steps"] for r in reps])) / np.sum(w))
     tau_f = fail / n_fail if n_fail > 0 else 0.0
-    del ps
     # T = t0 + tau_f (1 - p) / p + tau_s, in log space
     one_minus = -math.expm1(log_pbar)
     big = math.log(tau_f * one_minus) - log_pbar if tau_f * one_minus > 0 else -math.inf
@@ -571,9 +630,9 @@ def prepare(setup, lopts, aopts, s: float, K: float) -> RowSetup:
     problem = build_problem(setup, lopts, float(s), float(K))
     _family(problem.model)
     dt = choose_dt(problem, lopts)
-    if aopts.score == "energy" and problem.model != "underdamped":
-        raise ConfigError("ams.score", f"'energy' needs langevin.model: underdamped (got {problem.model!r})")
-    score = "energy" if (problem.model == "underdamped" and aopts.score != "position") else "position"
+    if aopts.score == "energy" and problem.model not in ("underdamped", "contact"):
+        raise ConfigError("ams.score", f"'energy' needs langevin.model: underdamped or contact (got {problem.model!r})")
+    score = _score_kind(problem.model, aopts)
     prm, step, fam = _params(problem, lopts, dt, score, setup.landscape, float(s))
     zA, z1 = score_levels(problem, float(s), setup.landscape, aopts)
     return RowSetup(problem, dt, zA, z1, fam, prm, step)

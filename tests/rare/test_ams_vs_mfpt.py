@@ -5,9 +5,7 @@ tested in test_calibration.py) plus the time-step bias bound langevin.max_bias =
 at dt: auto (the engine's calibrated Heun + Brownian-bridge step; AMS runs the same
 discrete chain, so it inherits the same bias).
 """
-import math
 
-import numpy as np
 import pytest
 
 from noisecontact.langevin import ams

@@ -5,12 +5,11 @@ import io
 import numpy as np
 import pytest
 
-from noisecontact.config import parse_config
 from noisecontact.errors import ConfigError
 from noisecontact.methods import get_method
 from noisecontact.rates import auto
 
-from rare_helpers import BASE, make_config
+from rare_helpers import make_config
 
 
 def test_auto_uses_the_exact_quadrature_for_overdamped():
@@ -62,7 +61,7 @@ def test_sweep_writes_served_by(tmp_path):
     ("particles: 10, kill: 10", "ams.kill"),
     ("region_kT: 2.0, interface_kT: 1.0", "ams.interface_kT"),
     ("particles: 1", "ams.particles"),
-    ("score: energy", "ams.score"),
+    ("score: energy", "ams.score"),  # overdamped model: no energy score
     ("partcles: 5", "ams"),
 ])
 def test_ams_config_errors_name_the_key(aextra, key):
@@ -73,3 +72,21 @@ def test_ams_config_errors_name_the_key(aextra, key):
 
         ams.prepare(cfg.setup, cfg.section("langevin"), cfg.section("ams"), rows.reduced_load[0], rows.K[0])
     assert key in str(e.value)
+
+
+def test_ams_sweep_bit_identical_across_worker_counts(tmp_path):
+    """Serial vs a 2-process pool: every column except wall_time identical (streams depend
+    on (seed, row, replica) only)."""
+    from noisecontact.store import read_results
+    from noisecontact.sweep.executors import ProcessPool, SerialPool
+    from noisecontact.sweep.run import run_sweep
+
+    cfg = make_config([8.0, 16.0], loads=(0.4, 0.6), methods="[ams]", target=0.25)
+    a, b = tmp_path / "a.h5", tmp_path / "b.h5"
+    run_sweep(cfg, a, pool=SerialPool(), quiet=True, warn_stream=io.StringIO())
+    with ProcessPool(2) as pool:
+        run_sweep(cfg, b, pool=pool, quiet=True, warn_stream=io.StringIO())
+    ta, tb = read_results(a).tables["ams"], read_results(b).tables["ams"]
+    for k in ta:
+        if k != "wall_time":
+            np.testing.assert_array_equal(ta[k], tb[k], err_msg=k)

@@ -1,7 +1,8 @@
 """Calibration of the reported AMS errors: coverage over independent repeated runs.
 
-40 runs (seeds 0..39) of the overdamped sphere at 8 kT_eff, target 15%, against the exact
-MFPT.  If the reported standard error is right, z = (estimate - exact) / se is ~N(0, 1):
+40 runs (seeds 0..39) of the overdamped sphere at 8 kT_eff, target 15%, ~10 replicas of
+N = 80 particles each, against the exact MFPT (measured: 37/40 covered, rms z = 1.14).
+If the reported standard error is right, z = (estimate - exact) / se is ~N(0, 1):
 P(|z| < 2) = 0.954, so with 40 runs at least 33 covered fails with probability < 1%
 (binomial), and the rms of z lies in [0.7, 1.4] (its sampling spread is ~0.11 for 40
 normal values; the band also absorbs the 0.5% time-step bias, ~0.03 se here).  These

@@ -8,7 +8,6 @@ bias bound langevin.max_bias is added.
 """
 import math
 
-import numpy as np
 import pytest
 
 from noisecontact.langevin import ams, ensemble
@@ -54,3 +53,17 @@ def test_contact_overdamped_matches_quadrature(bkt):
     assert r["stop_reason"] == "target"
     assert math.isclose(float(beta_c[0]) * float(cfg.setup.landscape.reduced_barrier(rows.reduced_load)[0]), bkt)
     assert abs(r["log_rate"] - exact) <= 3 * r["log_rate_stderr"] + lopts.max_bias, (r["log_rate"], exact)
+
+
+@pytest.mark.parametrize("bkt, score", [(5.0, "position"), (8.0, "energy")])
+def test_contact_inertial_matches_brute_force(bkt, score):
+    """Inertial eq. A4 (`contact`) at 5 and 8 of its kT_c, against brute force on the same
+    BAOAB-geodesic step and dt (tolerance: 3 combined standard errors)."""
+    cfg = make_config(contact_K(bkt), model="contact", target=0.05, noise="K", aextra=f"score: {score}")
+    rows = cfg.grid()
+    lopts = cfg.section("langevin")
+    a = ams.run_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
+    b = ensemble.run_row(cfg.setup, lopts, 2, 0, rows.reduced_load[0], rows.K[0])
+    assert b["n_censored"] == 0
+    se = math.hypot(a["log_rate_stderr"], b["rate_stderr"] / b["rate"])
+    assert abs(a["log_rate"] - math.log(b["rate"])) <= 3 * se, (a["log_rate"], math.log(b["rate"]), se)

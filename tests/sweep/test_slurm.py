@@ -102,7 +102,14 @@ def test_sigterm_requeue_resume_on_slurm(tmp_path):
     while time.monotonic() - t0 < 60 and "requeueing" not in (log0.read_text() if log0.exists() else ""):
         time.sleep(0.2)
     assert "requeueing" in log0.read_text(), _logs(run)
-    # a requeued job waits ~2 min (BeginTime) before it is eligible again: skip the wait
+    # a requeued job waits ~2 min (BeginTime) before it is eligible again: skip the wait.
+    # Only once the old instance has left the node (the task is PENDING again and its
+    # batch step is gone) - forcing an immediate restart while the node still holds the
+    # old credential makes slurmctld kill the new launch ("Job credential revoked").
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 60 and "PENDING" not in _squeue([f"{jid}_0"]):
+        time.sleep(0.2)
+    time.sleep(3.0)
     t0 = time.monotonic()
     while time.monotonic() - t0 < 30:
         r = subprocess.run(["scontrol", "update", f"jobid={jid}_0", "StartTime=now"], capture_output=True,

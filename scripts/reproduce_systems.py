@@ -143,7 +143,32 @@ def fig6_fibrils(ctx):
     return rows
 
 
-FIGURES = [fig_A2_rolling, fig6_fibrils]
+def fig_A1_contact(ctx):
+    """Fig. A1: the appendix contact model (eq. A4, overdamped, Stratonovich) by AMS with
+    error bars beside its exact quadrature, and the collapse exponent (paper: 1.38)."""
+    cfg_path = ctx.configs / "figA1_contact.yaml"
+    path = ctx.sweep(cfg_path)
+    res = read_results(path)
+    rows = []
+    ams, exact = res.tables["ams"], res.tables["mfpt_contact"]
+    z = (ams["log_rate"] - exact["log_rate"]) / (ams["rate_stderr"] / ams["rate"])
+    span = exact["log_rate"].max() - exact["log_rate"].min()
+    rows.append(ctx.row("fig. A1 contact", "AMS vs exact quadrature (same model)", "-",
+                        ours=f"rms z = {np.sqrt(np.mean(z**2)):.2f}, max |z| = {np.abs(z).max():.2f}",
+                        procedure="z = (ln rate_AMS - ln rate_exact) / (relative stderr of AMS)",
+                        ranges=f"{z.size} points, ln rate spans {span:.1f} units"))
+    for method, label in (("ams", "AMS (Langevin, eq. A4 overdamped)"), ("mfpt_contact", "exact quadrature")):
+        for prefactor in ("per-load", "shared"):
+            fr, table = ctx.fit(path, method, prefactor=prefactor)
+            if prefactor == "shared":
+                ctx.plot(fr, table, f"figA1_collapse_{method}", title=f"fig. A1: {label}, Pc fixed")
+            rows.append(ctx.row("fig. A1 contact", f"n, {label}, {prefactor} nu0", "1.38", fr,
+                                procedure=f"barrier law, {prefactor} prefactor, Pc = geometry's, B free"
+                                          + ("; weighted by rate_stderr" if method == "ams" else "")))
+    return rows
+
+
+FIGURES = [fig_A2_rolling, fig6_fibrils, fig_A1_contact]
 
 
 if __name__ == "__main__":

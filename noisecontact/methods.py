@@ -87,6 +87,21 @@ class Method:
     sections: tuple[str, ...] = ()
 
 
+def stack_row_values(per_row: list[dict], names, *, ints=(), strings=()) -> dict[str, np.ndarray]:
+    """Per-row result dicts -> typed columns: ints as int64, strings as fixed-width bytes
+    (HDF5-friendly), everything else float64."""
+    out = {}
+    for name in names:
+        vals = [r[name] for r in per_row]
+        if name in strings:
+            out[name] = np.array([v.encode() for v in vals], dtype="S20")
+        elif name in ints:
+            out[name] = np.array(vals, dtype=np.int64)
+        else:
+            out[name] = np.array(vals, dtype=float)
+    return out
+
+
 _REGISTRY: dict[str, Method] = {}
 
 # method name -> module that registers it (imported on first use, so a sweep compiles

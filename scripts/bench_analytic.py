@@ -21,6 +21,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.methods import TaskRows, get_method  # noqa: E402
+from noisecontact.rates.mfpt import nested_quad_log_mfpt  # noqa: E402
 
 CONFIG = """
 contact: {{geometry: {geometry}, E_star: 1.0e6, W: 0.04, {extra}}}
@@ -62,31 +63,12 @@ def numpy_eq6(cfg, rows):
 
 
 def quad_reference(cfg, rows):
-    from scipy import integrate
-
     ls = cfg.setup.landscape
     out = np.empty(len(rows))
     for i in range(len(rows)):
-        s = rows.reduced_load[i]
         beta = ls.energy_scale / cfg.setup.kT_eff(rows.K[i])
-        c = [float(v) for v in ls.coefficients(np.array(s))]
-        eq = ls.equilibria(np.array(s))
-        x1, x2 = float(eq.x1), float(eq.x2)
-
-        def u(x):
-            return c[0] * x**5 + c[1] * x**3 + c[2] * x**2 + c[3] * x + c[4] / x
-
-        du = u(x1) - u(x2)
-        Rr = ls.x_wall if math.isfinite(ls.x_wall) else x2 + 3.0
-
-        def inner(y):
-            pts = [p for p in (x1, x2) if y < p < Rr]
-            uy = u(y)
-            return integrate.quad(lambda z: math.exp(beta * (uy - u(z) - du)), y, Rr, points=pts or None,
-                                  epsabs=0, epsrel=1e-10, limit=200)[0]
-
-        outer = integrate.quad(inner, cfg.setup.absorb_at * x1, x2, points=[x1], epsabs=0, epsrel=1e-10, limit=200)[0]
-        out[i] = -(math.log(beta * outer) + beta * du + math.log(cfg.setup.time_scale))
+        log_T = nested_quad_log_mfpt(ls, rows.reduced_load[i], beta, cfg.setup.absorb_at, tol=1e-10)
+        out[i] = -(log_T + math.log(cfg.setup.time_scale))
     return out
 
 

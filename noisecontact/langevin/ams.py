@@ -54,7 +54,7 @@ import numpy as np
 from ..config import check_keys, join, read_choice, read_float, read_int, register_section
 from ..contact.base import reduced_energy
 from ..errors import ConfigError
-from ..methods import COMMON_COLUMNS, Method, MethodResult, register
+from ..methods import COMMON_COLUMNS, Method, MethodResult, register, stack_row_values
 from ..rates.common import contact_scales, rate_columns
 from . import rng
 from .rng import next_double, normal
@@ -789,16 +789,8 @@ def rows_to_columns(config, rows, per_row: list[dict]) -> tuple[dict, list[str]]
         columns["rate_ci_low"] = np.exp(np.array([r["log_rate_ci_low"] for r in per_row], dtype=float))
         columns["rate_ci_high"] = np.exp(np.array([r["log_rate_ci_high"] for r in per_row], dtype=float))
     columns.update(cols)
-    for name in EXTRA_COLUMNS:
-        if name in ("rate_ci_low", "rate_ci_high"):
-            continue
-        vals = [r[name] for r in per_row]
-        if name == "stop_reason":
-            columns[name] = np.array([v.encode() for v in vals], dtype="S20")
-        elif name in _INT:
-            columns[name] = np.array(vals, dtype=np.int64)
-        else:
-            columns[name] = np.array(vals, dtype=float)
+    names = [n for n in EXTRA_COLUMNS if n not in ("rate_ci_low", "rate_ci_high")]
+    columns.update(stack_row_values(per_row, names, ints=_INT, strings=("stop_reason",)))
     warnings = []
     for i, r in zip(rows.index, per_row):
         if not math.isfinite(r["log_rate"]):

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from ..methods import COMMON_COLUMNS, Method, MethodResult, register
+from ..methods import COMMON_COLUMNS, Method, MethodResult, register, stack_row_values
 from ..rates.common import contact_scales, rate_columns
 
 EXTRA_COLUMNS = {
@@ -44,14 +44,7 @@ def run_langevin(config, rows) -> MethodResult:
         log_rate = np.where(rate > 0, np.log(np.where(rate > 0, rate, 1.0)), np.nan)
     columns.update(rate_columns(log_rate, [r["rate_stderr"] for r in per_row]))
     columns["rate"] = rate
-    for name in EXTRA_COLUMNS:
-        vals = [r[name] for r in per_row]
-        if name == "stop_reason":
-            columns[name] = np.array([v.encode() for v in vals], dtype="S20")
-        elif name in _INT:
-            columns[name] = np.array(vals, dtype=np.int64)
-        else:
-            columns[name] = np.array(vals, dtype=float)
+    columns.update(stack_row_values(per_row, EXTRA_COLUMNS, ints=_INT, strings=("stop_reason",)))
     warnings = []
     for i, r in zip(rows.index, per_row):
         if r["n_events"] == 0:

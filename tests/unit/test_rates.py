@@ -8,7 +8,7 @@ from scipy import integrate
 from noisecontact.config import parse_config
 from noisecontact.contact import Cone, FlatPunch, Sphere
 from noisecontact.methods import get_method
-from noisecontact.rates.mfpt import contact_log_mfpt
+from noisecontact.rates.mfpt import contact_log_mfpt, nested_quad_log_mfpt
 
 GEOMS = {
     "sphere": Sphere(100e-6, 1e6, 0.04),
@@ -18,26 +18,8 @@ GEOMS = {
 
 
 def reference_log_mfpt(ls, s, beta, absorb_at, tol=1e-11):
-    """Independent: nested adaptive Gauss-Kronrod (scipy quad) of
-    T = beta int_b^x2 dy int_y^R dz exp(beta (u(y) - u(z))), scaled by exp(-beta dU)."""
-    c = [float(v) for v in ls.coefficients(np.array(s))]
-    eq = ls.equilibria(np.array(s))
-    x1, x2 = float(eq.x1), float(eq.x2)
-
-    def u(x):
-        return c[0] * x**5 + c[1] * x**3 + c[2] * x**2 + c[3] * x + c[4] / x
-
-    du = u(x1) - u(x2)
-    R = ls.x_wall if math.isfinite(ls.x_wall) else x2 + 3.0
-
-    def inner(y):
-        pts = [p for p in (x1, x2) if y < p < R]
-        uy = u(y)
-        return integrate.quad(lambda z: math.exp(beta * (uy - u(z) - du)), y, R, points=pts or None,
-                              epsabs=0, epsrel=tol, limit=200)[0]
-
-    outer = integrate.quad(inner, absorb_at * x1, x2, points=[x1], epsabs=0, epsrel=tol, limit=200)[0]
-    return math.log(beta * outer) + beta * du
+    """Independent of the spectral quadrature: nested adaptive Gauss-Kronrod."""
+    return nested_quad_log_mfpt(ls, s, beta, absorb_at, tol)
 
 
 CASES = [(g, s, b) for g in GEOMS for s in (0.05, 0.5, 0.95) for b in (0.5, 5.0, 60.0)]

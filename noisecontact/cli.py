@@ -157,6 +157,8 @@ def info(path):
                f"created {a.get('created')}, {'complete' if a.get('complete') else 'INCOMPLETE'}")
     click.echo(f"config    name: {a.get('name') or '-'}, system: {a.get('system')}, seed: {a.get('seed')}, "
                f"sha256 {str(a.get('config_sha256'))[:12]}")
+    if a.get("shard"):
+        click.echo(f"shard     {a.get('shard')} of one sweep: combine the parts with `noisecontact merge`")
     consts = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in res.constants.items())
     click.echo(f"constants {consts}")
     g = res.grid

@@ -28,6 +28,10 @@ EXTRA_COLUMNS = {
     "stop_reason": "",
 }
 COLUMNS = {**COMMON_COLUMNS, **EXTRA_COLUMNS}
+# with `rare_events: ams` the langevin group holds the AMS columns instead (units from there)
+from .ams import COLUMNS as _AMS_COLUMNS  # noqa: E402
+
+ALL_COLUMNS = {**COLUMNS, **_AMS_COLUMNS}
 _INT = ("n_events", "n_censored", "n_trajectories", "n_steps")
 
 
@@ -36,6 +40,10 @@ def run_langevin(config, rows) -> MethodResult:
 
     setup = config.setup
     opts = config.section("langevin")
+    if opts.rare_events == "ams":  # rare-event splitting on the same steppers
+        from .ams import run_ams
+
+        return run_ams(config, rows)
     _du, _beta, _k1, _k2, columns = contact_scales(setup, rows)
     per_row = [run_row(setup, opts, config.seed, int(i), float(s), float(K))
                for i, s, K in zip(rows.index, rows.reduced_load, rows.K)]
@@ -74,6 +82,10 @@ def _cost(config, rows):
     from .ensemble import build_problem, choose_dt
 
     opts = config.section("langevin")
+    if opts.rare_events == "ams":
+        from .ams import _cost as ams_cost
+
+        return ams_cost(config, rows)
     out = np.empty(len(rows))
     for j, (s, K) in enumerate(zip(rows.reduced_load, rows.K)):
         try:
@@ -86,7 +98,7 @@ def _cost(config, rows):
     return out
 
 
-register(Method("langevin", run_langevin, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
+register(Method("langevin", run_langevin, ALL_COLUMNS, stochastic=True, batch_size=1, cost=_cost,
                 sections=("langevin",),
                 description="Langevin first-passage ensembles (overdamped, underdamped BAOAB, "
                             "contact A4, contact_overdamped), censored-MLE rate with exact CI"))

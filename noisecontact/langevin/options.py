@@ -17,6 +17,8 @@
       store_waiting_times: true
       friction_length: 1.2e-8    # contact models: m E*/(4 pi sigma0^2 T) in s m (paper: 12 ns m)
       interpretation: stratonovich   # contact_overdamped: stratonovich (NOTES.md) | ito
+      rare_events: none          # none | ams: estimate the rate by adaptive multilevel
+                                 # splitting (options in the `ams:` section; same as method: ams)
 """
 from __future__ import annotations
 
@@ -48,6 +50,7 @@ class LangevinOptions:
     store_waiting_times: bool = True
     friction_length: float = 1.2e-8
     interpretation: str = "stratonovich"
+    rare_events: str = "none"
 
     def describe(self) -> dict:
         return {k: (("auto" if v is None else v) if not isinstance(v, float) or math.isfinite(v) else "inf")
@@ -110,6 +113,8 @@ def parse_langevin(raw, path: str = "langevin") -> LangevinOptions:
     if "interpretation" in raw:
         kw["interpretation"] = read_choice(raw["interpretation"], join(path, "interpretation"),
                                            ("stratonovich", "ito"))
+    if "rare_events" in raw:
+        kw["rare_events"] = read_choice(raw["rare_events"], join(path, "rare_events"), ("none", "ams"))
     opts = LangevinOptions(**{**d.__dict__, **kw})
     if opts.interpretation == "ito" and opts.model != "contact_overdamped":
         raise ConfigError(join(path, "interpretation"),

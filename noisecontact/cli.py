@@ -174,8 +174,31 @@ def info(path):
         if "damping_ratio" in t and done.any():
             line += f"; omega_b*tau_L in [{t['damping_ratio'][done].min():.3g}, {t['damping_ratio'][done].max():.3g}]"
         click.echo(line)
+    for line in _saved_fits(path):
+        click.echo(line)
     for w in res.warnings:
         click.echo(f"warning   {w}")
+
+
+def _saved_fits(path) -> list[str]:
+    """One line per collapse fit saved with `collapse --save` (/collapse/<model>/<method>)."""
+    import h5py
+
+    lines = []
+    with h5py.File(path, "r") as h5:
+        group = h5.get("collapse")
+        if group is None:
+            return lines
+        for model in sorted(group):
+            for method in sorted(group[model]):
+                a = group[model][method].attrs
+                n = a.get("n")
+                n_text = f"n = {float(n):.4g}" if n is not None else ""
+                if n is not None and not bool(a.get("n_fixed", False)):
+                    n_text += f" +- {float(a.get('n_stderr', float('nan'))):.2g}"
+                lines.append(f"fit       /collapse/{model}/{method}: {n_text}, prefactor {a.get('prefactor', '?')}, "
+                             f"rms {float(a.get('rms', float('nan'))):.3g}, {int(a.get('n_points', 0))} points")
+    return lines
 
 
 # Commands of later features register here (one line each).

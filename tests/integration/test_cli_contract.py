@@ -193,3 +193,14 @@ def test_shipped_configs_run(tmp_path, config):
     with h5py.File(tmp_path / "o.h5") as f:
         for m in f["results"]:
             assert np.all(np.isfinite(f["results"][m]["log_rate"][...]))
+
+
+def test_info_lists_saved_collapse_fits(tmp_path):
+    cfg = write(tmp_path, GOOD)
+    assert run(["sweep", str(cfg), "-o", "out.h5", "--quiet"], tmp_path).returncode == 0
+    r = run(["collapse", "out.h5", "--method", "kramers", "--bootstrap", "0", "--save"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = run(["info", "out.h5"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    line = [l for l in r.stdout.splitlines() if l.startswith("fit")]
+    assert len(line) == 1 and "/collapse/barrier/kramers" in line[0] and "n = " in line[0]

@@ -107,6 +107,16 @@ def read_bool(raw, path: str) -> bool:
     return raw
 
 
+def read_one_of(raw, path: str, allowed, hint: str) -> tuple[str, object]:
+    """A mapping with exactly one key from `allowed` (e.g. sweep.load: reduced | newton);
+    returns (key, value).  `hint` describes the choices for the error message."""
+    check_keys(raw, path, allowed)
+    if len(raw) != 1:
+        raise ConfigError(path, f"give exactly one of {hint}")
+    (kind, value), = raw.items()
+    return kind, value
+
+
 def read_values(raw, path: str, **bounds) -> np.ndarray:
     """A list of numbers, or {start, stop, num, spacing: linear|log}."""
     if isinstance(raw, Mapping):
@@ -227,11 +237,8 @@ def _parse_contact_system(raw: Mapping, methods) -> ContactSetup:
     if sweep is None:
         raise ConfigError("sweep", "required section is missing (load, noise)")
     check_keys(sweep, "sweep", {"load", "noise"}, required=("load", "noise"))
-    load = sweep["load"]
-    check_keys(load, "sweep.load", {"reduced", "newton"})
-    if len(load) != 1:
-        raise ConfigError("sweep.load", "give exactly one of 'reduced' (P/Pc in (0, 1)) or 'newton' (P < 0, N)")
-    (load_kind, load_raw), = load.items()
+    load_kind, load_raw = read_one_of(sweep["load"], "sweep.load", {"reduced", "newton"},
+                                      "'reduced' (P/Pc in (0, 1)) or 'newton' (P < 0, N)")
     if load_kind == "reduced":
         values = read_values(load_raw, "sweep.load.reduced", low=0, high=1)
     else:
@@ -242,10 +249,8 @@ def _parse_contact_system(raw: Mapping, methods) -> ContactSetup:
 
 
 def _parse_noise(noise) -> tuple[str, np.ndarray]:
-    check_keys(noise, "sweep.noise", {"K", "inv_K", "barrier_over_kT"})
-    if len(noise) != 1:
-        raise ConfigError("sweep.noise", "give exactly one of 'K' (m^2/s^3), 'inv_K' (s^3/m^2) or 'barrier_over_kT'")
-    (kind, raw), = noise.items()
+    kind, raw = read_one_of(noise, "sweep.noise", {"K", "inv_K", "barrier_over_kT"},
+                            "'K' (m^2/s^3), 'inv_K' (s^3/m^2) or 'barrier_over_kT'")
     unit = {"K": "m^2/s^3", "inv_K": "s^3/m^2", "barrier_over_kT": ""}[kind]
     return kind, read_values(raw, f"sweep.noise.{kind}", low=0, unit=unit)
 

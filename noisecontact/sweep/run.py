@@ -120,6 +120,16 @@ class _SignalGuard:
             return f"signal {self.signum}"
 
 
+def _terminate(pool, own_pool: bool):
+    """Stop a pool we made without waiting for its work (on signals and failures); an
+    injected pool belongs to the caller.  Returns the pool still to be closed, if any."""
+    if own_pool and pool is not None:
+        pool.terminate()
+        pool.join()
+        return None
+    return pool
+
+
 def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwrite: bool = False,
               quiet: bool = False, warn_stream=None, resume: bool = False, shard=None,
               max_batch: int | None = None, handle_signals: bool = True) -> Path:
@@ -168,24 +178,15 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
         for w in writer._warnings:
             warn_stream.write(f"warning: {w}\n")
     except _Stop:
-        if own_pool and pool is not None:
-            pool.terminate()
-            pool.join()
-            pool = None
+        pool = _terminate(pool, own_pool)
         raise Interrupted(f"{guard.name}: stopped after committing {committed} of {n_target} (method, row) results "
                           f"to {writer.journal_dir}; rerun with --resume to finish") from None
     except KeyboardInterrupt:
-        if own_pool and pool is not None:
-            pool.terminate()
-            pool.join()
-            pool = None
+        pool = _terminate(pool, own_pool)
         raise Interrupted(f"interrupted after committing {committed} of {n_target} (method, row) results "
                           f"to {writer.journal_dir}; rerun with --resume to finish") from None
     except BaseException:
-        if own_pool and pool is not None:
-            pool.terminate()
-            pool.join()
-            pool = None
+        pool = _terminate(pool, own_pool)
         # a failure (not a stop signal) is a bug or bad data that would recur on resume:
         # leave nothing behind (the documented contract); signals keep the journal
         writer.abandon()

@@ -174,12 +174,8 @@ def parse_rolling(raw: Mapping, methods) -> RollingSetup:
     if sweep is None:
         raise ConfigError("sweep", "required section is missing (bias, noise)")
     check_keys(sweep, "sweep", {"bias", "noise"}, required=("bias", "noise"))
-    bias = sweep["bias"]
-    check_keys(bias, "sweep.bias", {"reduced", "newton"})
-    if len(bias) != 1:
-        raise ConfigError("sweep.bias", f"give exactly one of 'reduced' (F/Fc in (0, {MAX_REDUCED_BIAS:g})) "
-                                        "or 'newton' (F > 0, N)")
-    (kind, vals), = bias.items()
+    kind, vals = cfg.read_one_of(sweep["bias"], "sweep.bias", {"reduced", "newton"},
+                                 f"'reduced' (F/Fc in (0, {MAX_REDUCED_BIAS:g})) or 'newton' (F > 0, N)")
     if kind == "reduced":
         values = read_values(vals, "sweep.bias.reduced", low=0, high=MAX_REDUCED_BIAS)
         s = values

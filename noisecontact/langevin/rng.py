@@ -106,6 +106,22 @@ def next_double(s, l):
     return float(next_u64(s, l) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
+@nb.njit(inline="always", cache=True, fastmath=True, error_model="numpy")
+def ziggurat_fast(s, l):
+    """The vectorisable common path of one Gaussian draw on lane l (advances the lane).
+
+    Returns (r, z, slow): z is exact N(0, 1) unless `slow` (the ~0.7% of draws that fail
+    the rectangle test), which the caller finishes with `_normal_finish(s, l, r)`.
+    Inlined into the engine's lane loops so the generator fuses with the step.
+    """
+    r = next_u64(s, l)
+    idx = np.int64(r & np.uint64(0xFF))
+    rr = r >> np.uint64(8)
+    rabs = (rr >> np.uint64(1)) & _MASK52
+    z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
+    return r, z, rabs >= KI[idx]
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _normal_finish(s, l, r):
     """Finish one ziggurat draw whose first 64 bits `r` failed the rectangle test."""
@@ -152,30 +168,10 @@ def normal_block(s, z, raw):
     L = z.shape[0]
     nbad = 0
     for l in range(L):  # vectorised: xoshiro + table gathers + select
-        s0 = s[0, l]
-        s1 = s[1, l]
-        s2 = s[2, l]
-        s3 = s[3, l]
-        r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
-        t = s1 << np.uint64(17)
-        s2 ^= s0
-        s3 ^= s1
-        s1 ^= s2
-        s0 ^= s3
-        s2 ^= t
-        s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
-        s[0, l] = s0
-        s[1, l] = s1
-        s[2, l] = s2
-        s[3, l] = s3
-        idx = np.int64(r & np.uint64(0xFF))
-        rr = r >> np.uint64(8)
-        rabs = (rr >> np.uint64(1)) & _MASK52
-        x = float(np.int64(rabs)) * WI[idx]
-        sg = 1.0 - 2.0 * float(np.int64(rr & np.uint64(1)))
-        z[l] = x * sg
+        r, zl, slow = ziggurat_fast(s, l)
+        z[l] = zl
         raw[l] = r
-        nbad += rabs >= KI[idx]
+        nbad += slow
     if nbad:
         for l in range(L):
             r = raw[l]

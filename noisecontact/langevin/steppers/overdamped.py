@@ -42,7 +42,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..rng import FI, KI, WI, _normal_finish, next_double  # noqa: F401
+from ..rng import FI, KI, WI, _normal_finish, next_double, ziggurat_fast  # noqa: F401
 
 _FM = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf walls must compare
 QMAX = 23.0  # bridge kill probabilities below e^-23 (1e-10) are not drawn
@@ -211,26 +211,7 @@ def _sweep0(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin
     """One vectorised sweep over lanes [0, Le) (model 0: q = x); returns the flag count."""
     nflag = 0
     for l in range(Le):
-        s0 = state[0, l]
-        s1 = state[1, l]
-        s2 = state[2, l]
-        s3 = state[3, l]
-        r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
-        t = s1 << np.uint64(17)
-        s2 ^= s0
-        s3 ^= s1
-        s1 ^= s2
-        s0 ^= s3
-        s2 ^= t
-        s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
-        state[0, l] = s0
-        state[1, l] = s1
-        state[2, l] = s2
-        state[3, l] = s3
-        idx = np.int64(r & np.uint64(0xFF))
-        rr = r >> np.uint64(8)
-        rabs = (rr >> np.uint64(1)) & _MASK52
-        z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
+        r, z, slow = ziggurat_fast(state, l)
         raw[l] = r
         x = q[l]
         qo[l] = x
@@ -239,7 +220,7 @@ def _sweep0(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin
         age[l] = a
         qq = (x - b) * (xn - b) * inv_ddt
         ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
-        fl = ((rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
+        fl = (slow | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
               | (max(x, xp) > q_hi))
         flag[l] = fl
         nflag += fl
@@ -253,26 +234,7 @@ def _sweep1(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin
     """One vectorised sweep over lanes [0, Le) (model 1: q = y = x^2/2); returns the flag count."""
     nflag = 0
     for l in range(Le):
-        s0 = state[0, l]
-        s1 = state[1, l]
-        s2 = state[2, l]
-        s3 = state[3, l]
-        r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
-        t = s1 << np.uint64(17)
-        s2 ^= s0
-        s3 ^= s1
-        s1 ^= s2
-        s0 ^= s3
-        s2 ^= t
-        s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
-        state[0, l] = s0
-        state[1, l] = s1
-        state[2, l] = s2
-        state[3, l] = s3
-        idx = np.int64(r & np.uint64(0xFF))
-        rr = r >> np.uint64(8)
-        rabs = (rr >> np.uint64(1)) & _MASK52
-        z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
+        r, z, slow = ziggurat_fast(state, l)
         raw[l] = r
         x = q[l]
         qo[l] = x
@@ -281,7 +243,7 @@ def _sweep1(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin
         age[l] = a
         qq = (x - b) * (xn - b) * inv_ddt
         ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
-        fl = ((rabs >= KI[idx]) | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
+        fl = (slow | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
               | (max(x, xp) > q_hi))
         flag[l] = fl
         nflag += fl

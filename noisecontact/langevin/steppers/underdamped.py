@@ -28,7 +28,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..rng import KI, WI, _normal_finish, normal
+from ..rng import KI, _normal_finish, normal, ziggurat_fast
 
 _FM = {"contract", "arcp", "nsz", "afn", "reassoc"}
 _MASK52 = np.uint64(0x000FFFFFFFFFFFFF)
@@ -83,26 +83,7 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
     while active > 0:
         nflag = 0
         for l in range(Le):
-            s0 = state[0, l]
-            s1 = state[1, l]
-            s2 = state[2, l]
-            s3 = state[3, l]
-            r = ((s0 + s3) << np.uint64(23) | (s0 + s3) >> np.uint64(41)) + s0
-            t = s1 << np.uint64(17)
-            s2 ^= s0
-            s3 ^= s1
-            s1 ^= s2
-            s0 ^= s3
-            s2 ^= t
-            s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
-            state[0, l] = s0
-            state[1, l] = s1
-            state[2, l] = s2
-            state[3, l] = s3
-            idx = np.int64(r & np.uint64(0xFF))
-            rr = r >> np.uint64(8)
-            rabs = (rr >> np.uint64(1)) & _MASK52
-            z = float(np.int64(rabs)) * WI[idx] * (1.0 - 2.0 * float(np.int64(rr & np.uint64(1))))
+            r, z, slow = ziggurat_fast(state, l)
             raw[l] = r
             xx = x[l]
             vv = v[l]
@@ -114,7 +95,7 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
             ka[l] = kk
             a = age[l] + 1
             age[l] = a
-            fl = (rabs >= KI[idx]) | (xx <= b) | (a >= n_max)
+            fl = slow | (xx <= b) | (a >= n_max)
             flag[l] = fl
             nflag += fl
             x[l] = xx

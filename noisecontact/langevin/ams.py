@@ -150,7 +150,7 @@ register_section("ams", parse_ams)
 # ----------------------------------------------------------------------------------
 # kernels.  Kernel interface: one step of a walker of model family `fam` (0: additive
 # overdamped in q, the engine's `steppers.overdamped` step `step` with its Brownian
-# bridge; 1: underdamped BAOAB `steppers.underdamped._step`) with parameters `prm`
+# bridge; 1: underdamped BAOAB `steppers.underdamped.step`) with parameters `prm`
 # (see _params), on lane 0 of the xoshiro state; returns (q', v', absorbed).
 
 _P_C, _P_ITO, _P_QMIN, _P_DT, _P_SIG, _P_TH, _P_QW, _P_B, _P_IDD, _P_BR = 0, 5, 6, 7, 8, 9, 10, 11, 12, 13
@@ -184,7 +184,7 @@ def _score(q, v, prm, q0, den):
     if prm[_P_ES] == 1.0:
         kin = 0.5 * prm[_P_EPS] * v * v
     else:  # contact: momentum v = mu(x) x', kinetic energy v^2 / (2 mu)
-        kin = 0.5 * v * v / ct._mu(max(x, prm[_P_QMIN]), prm[_P_E:_P_E + 5], prm[_P_EPS])
+        kin = 0.5 * v * v / ct.effective_mass(max(x, prm[_P_QMIN]), prm[_P_E:_P_E + 5], prm[_P_EPS])
     e = (u + kin - prm[_P_U2]) / prm[_P_DU]
     return prm[_P_ZB] * min(1.0, max(0.0, e))
 
@@ -195,7 +195,7 @@ def _one_step(fam, step, q, v, st, prm):
     identical to its fast step wherever the guard is inactive), then the engine's exact
     reflection at a wall (Lepingle) and Brownian-bridge absorption, in the same order
     as the slow path of `steppers.overdamped.run_batch`.  Family 1: BAOAB
-    (`steppers.underdamped._step`), absorbed when x <= b."""
+    (`steppers.underdamped.step`), absorbed when x <= b."""
     z = normal(st, 0)
     c5, c3, c2, c1, cm = prm[0], prm[1], prm[2], prm[3], prm[4]
     b = prm[_P_B]
@@ -224,7 +224,7 @@ def _one_step(fam, step, q, v, st, prm):
                 hit = next_double(st, 0) < math.exp(-qq)
         return qn, 0.0, hit
     if fam == 1:
-        xn, vn = ud._step(q, v, z, c5, c3, c2, c1, cm, prm[_P_QMIN], prm[_P_HK], prm[_P_H2E], prm[_P_TH],
+        xn, vn = ud.step(q, v, z, c5, c3, c2, c1, cm, prm[_P_QMIN], prm[_P_HK], prm[_P_H2E], prm[_P_TH],
                           prm[_P_HH], prm[_P_CFR], prm[_P_SV], prm[_P_QW])
         return xn, vn, xn <= b
     # family 2, the inertial contact model: the step of steppers.contact.run_batch
@@ -469,7 +469,7 @@ def _params(problem, opts, dt: float, score: str = "position", landscape=None, s
         prm[_P_EPS] = problem.eps
         prm[_P_E:_P_E + 5] = problem.e
         prm[_P_BETA] = problem.beta
-        mu0 = float(ct._mu(problem.q0, np.asarray(problem.e, dtype=float), problem.eps))
+        mu0 = float(ct.effective_mass(problem.q0, np.asarray(problem.e, dtype=float), problem.eps))
         prm[_P_VTH] = math.sqrt(mu0 / (problem.beta * problem.q0))  # Maxwell, local temperature
     if fam == 1:
         eps = problem.eps

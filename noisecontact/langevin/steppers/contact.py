@@ -49,7 +49,7 @@ def _du(x, c):
 
 
 @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _mu(x, e, eps):
+def effective_mass(x, e, eps):
     x2 = x * x
     d = 5.0 * e[0] * x2 * x2 + 3.0 * e[1] * x2 + 2.0 * e[2] * x + e[3] - e[4] / x2
     return eps * d * d
@@ -58,7 +58,7 @@ def _mu(x, e, eps):
 @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
 def _geodesic(x, p, e, eps, tau, xmin):
     """A step (public form, mu recomputed): returns (x, p) after time tau."""
-    xn, pn, _ = _geodesic_mu(x, p, _mu(max(x, xmin), e, eps), e, eps, tau, xmin)
+    xn, pn, _ = _geodesic_mu(x, p, effective_mass(max(x, xmin), e, eps), e, eps, tau, xmin)
     return xn, pn
 
 
@@ -68,8 +68,8 @@ def _geodesic_mu(x, p, mu0, e, eps, tau, xmin):
     at the new point, so that the next operation need not recompute it."""
     sg = p / math.sqrt(mu0)
     xm = x + 0.5 * tau * sg / math.sqrt(mu0)
-    xn = x + tau * sg / math.sqrt(_mu(max(xm, xmin), e, eps))
-    mun = _mu(max(xn, xmin), e, eps)
+    xn = x + tau * sg / math.sqrt(effective_mass(max(xm, xmin), e, eps))
+    mun = effective_mass(max(xn, xmin), e, eps)
     return xn, sg * math.sqrt(mun), mun
 
 
@@ -87,7 +87,7 @@ def _step_fkm(x, p, f, k, mu, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
     if x > xw:  # elastic wall (flat punch)
         x = 2.0 * xw - x
         p = -p
-        mu = _mu(max(x, xmin), e, eps)
+        mu = effective_mass(max(x, xmin), e, eps)
     f, k = _du(max(x, xmin), c)
     p -= hh * f / (1.0 + max(0.0, dt * dt * k / mu - theta))  # B
     return x, p, f, k, mu
@@ -99,7 +99,7 @@ def step(x, p, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
     samples (public: langevin/ams.py steps its walkers with it)."""
     xc = max(x, xmin)
     f, k = _du(xc, c)
-    x, p, f, k, mu = _step_fkm(x, p, f, k, _mu(xc, e, eps), z, c, e, eps, xmin, hh, dt, theta, beta, xw)
+    x, p, f, k, mu = _step_fkm(x, p, f, k, effective_mass(xc, e, eps), z, c, e, eps, xmin, hh, dt, theta, beta, xw)
     return x, p
 
 
@@ -116,7 +116,7 @@ def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
     hh = 0.5 * dt
     x0c = max(x0, xmin)
     f0, k0 = _du(x0c, c)
-    mu0 = _mu(x0c, e, eps)
+    mu0 = effective_mass(x0c, e, eps)
     fields = np.empty((5, L))  # per-lane values that move with a lane (compact_lanes)
     x, p, fa, ka, ma = fields[0], fields[1], fields[2], fields[3], fields[4]
     x[:] = x0
@@ -181,7 +181,7 @@ def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
                 z = _normal_finish(state, l, raw[l])
                 xc = max(xo[l], xmin)
                 fo, ko = _du(xc, c)
-                x[l], p[l], fa[l], ka[l], ma[l] = _step_fkm(xo[l], po[l], fo, ko, _mu(xc, e, eps), z, c, e, eps,
+                x[l], p[l], fa[l], ka[l], ma[l] = _step_fkm(xo[l], po[l], fo, ko, effective_mass(xc, e, eps), z, c, e, eps,
                                                             xmin, hh, dt, theta, beta, xw)
             hit = x[l] <= b
             if hit or age[l] >= n_max:

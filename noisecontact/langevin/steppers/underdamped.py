@@ -136,8 +136,8 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
 
 
 @nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _step(x, v, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
-    """One BAOAB step from (x, v) -> (x, v) (public: langevin/ams.py uses it)."""
+def step(x, v, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
+    """One BAOAB step from (x, v) -> (x, v) (used by AMS)."""
     f, k = _force(x, c5, c3, c2, c1, cm, xmin)
     x, v, f, k = _step_fk(x, v, f, k, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw)
     return x, v

@@ -2,7 +2,7 @@
 
 Public API (re-exported explicitly; everything else is internal):
 """
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: E402
 
 from .config import Config, load_config, parse_config  # noqa: E402
 from .contact import Cone, FlatPunch, Landscape, Sphere  # noqa: E402

@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .errors import InputError, Interrupted
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
@@ -92,7 +92,7 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
             total += float(np.sum(cost))
             click.echo(f"method   {method.name:<18} {len(rows)} rows, est. {np.sum(cost):.3g} CPU-s"
                        f"  ({method.description})")
-            for line in getattr(sys.modules.get(method.run.__module__), "dry_run_lines", lambda c, r: [])(config, rows):
+            for line in (method.dry_run_lines(config, rows) if method.dry_run_lines else []):
                 click.echo(f"         {line}")
         click.echo(f"estimate {total:.3g} CPU-s, ~{total / w:.3g} s wall on {w} worker(s)")
         click.echo(f"output   {out} (not written: dry run)")

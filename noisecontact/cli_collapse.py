@@ -144,7 +144,7 @@ def format_compare(rows) -> str:
 
 def save_fit(path, fr, method) -> str:
     """Write the fit under /collapse/<variant>/<method> (input data untouched)."""
-    from . import __version__
+    from ._version import __version__
     from .store import open_results_file
 
     try:

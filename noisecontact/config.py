@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from .errors import ConfigError
-from .methods import TaskRows
+from .rows import TaskRows
 
 # ----------------------------------------------------------------------------------
 # small validated readers (used by every section parser)

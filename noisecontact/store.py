@@ -42,7 +42,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .errors import InputError
 
 FORMAT = "noisecontact-results"

@@ -199,7 +199,8 @@ def main():
                 out.append(a)
             return MethodResult({"rate": np.ones(len(rows))}, ragged={"waiting_times": out})
 
-        _methods.register(Method("synth_wt", synth, {"rate": "1/s"}, batch_size=1, description="bench"))
+        synth_wt = Method("synth_wt", synth, {"rate": "1/s"}, batch_size=1, description="bench")
+        _methods.METHODS["synth_wt"] = lambda: synth_wt
         scfg = parse_config(CONFIG.replace("[kramers, mfpt]", "[synth_wt]")
                             .replace("{start: 0.1, stop: 0.95, num: 40}", "[0.3, 0.6]")
                             .replace("{start: 2, stop: 20, num: 50}", "[3, 6]"))

@@ -63,7 +63,7 @@ import numpy as np
 from ..config import check_keys, join, read_choice, read_float, read_int, register_section
 from ..contact.base import reduced_energy
 from ..errors import ConfigError
-from ..methods import COMMON_COLUMNS, Method, MethodResult, register, stack_row_values
+from ..methods import COMMON_COLUMNS, Method, MethodResult, stack_row_values
 from ..rates.common import contact_scales, rate_columns
 from . import rng
 from .rng import next_double, normal
@@ -863,7 +863,7 @@ def _cost(config, rows):
     return out
 
 
-register(Method("ams", run_ams, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
+AMS = (Method("ams", run_ams, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
                 sections=("langevin", "ams"),
                 description="rare-event rate by adaptive multilevel splitting on the Langevin "
                             "steppers (flux x AMS probability), stderr from replicas"))

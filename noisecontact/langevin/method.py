@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from ..methods import COMMON_COLUMNS, Method, MethodResult, register, stack_row_values
+from ..methods import COMMON_COLUMNS, Method, MethodResult, stack_row_values
 from ..rates.common import contact_scales, rate_columns
 
 EXTRA_COLUMNS = {
@@ -98,7 +98,7 @@ def _cost(config, rows):
     return out
 
 
-register(Method("langevin", run_langevin, ALL_COLUMNS, stochastic=True, batch_size=1, cost=_cost,
+LANGEVIN = (Method("langevin", run_langevin, ALL_COLUMNS, stochastic=True, batch_size=1, cost=_cost,
                 sections=("langevin",),
                 description="Langevin first-passage ensembles (overdamped, underdamped BAOAB, "
                             "contact A4, contact_overdamped), censored-MLE rate with exact CI"))

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ..methods import COMMON_COLUMNS, Method, MethodResult, get_method, register
+from ..methods import COMMON_COLUMNS, Method, MethodResult, get_method
 
 EXACT = {"overdamped": "mfpt", "contact_overdamped": "mfpt_contact"}
 
@@ -126,7 +126,8 @@ def dry_run_lines(config, rows) -> list[str]:
     return lines
 
 
-register(Method("auto", run_auto, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
+AUTO = (Method("auto", run_auto, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
+                dry_run_lines=dry_run_lines,
                 sections=("langevin", "ams"),
                 description="per row the cheapest of exact quadrature / brute-force langevin / "
                             "ams meeting langevin.target_rel_error; column served_by"))

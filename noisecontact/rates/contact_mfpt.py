@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from ..contact.base import reduced_curvature, reduced_force
-from ..methods import COMMON_COLUMNS, Method, MethodResult, register
+from ..methods import COMMON_COLUMNS, Method, MethodResult
 from .common import contact_scales, rate_columns
 from .mfpt import graded_breaks, log_mfpt
 
@@ -101,7 +101,7 @@ def _cost(config, rows):
     return np.full(len(rows), 2e-4)
 
 
-register(Method("mfpt_contact", run_mfpt_contact, dict(COMMON_COLUMNS), cost=_cost, batch_size=2048,
+MFPT_CONTACT = (Method("mfpt_contact", run_mfpt_contact, dict(COMMON_COLUMNS), cost=_cost, batch_size=2048,
                 sections=("langevin",),
                 description="exact MFPT of the overdamped contact model (eq. A4, friction ~ a, "
                             "Stratonovich; langevin.friction_length, langevin.interpretation)"))

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ..methods import COMMON_COLUMNS, Method, MethodResult, register
+from ..methods import COMMON_COLUMNS, Method, MethodResult
 from .common import contact_scales, rate_columns
 
 #: beyond this omega_b tau_L, eq. 2 errs by more than ~8% against Kramers' full formula
@@ -71,8 +71,8 @@ def _cost(config, rows):
     return np.full(len(rows), 1e-7)
 
 
-register(Method("kramers", run_kramers, dict(COMMON_COLUMNS), cost=_cost, batch_size=1 << 16,
+KRAMERS = (Method("kramers", run_kramers, dict(COMMON_COLUMNS), cost=_cost, batch_size=1 << 16,
                 description="Kramers strong-friction rate, eqs. 2/6"))
-register(Method("kramers_moderate", run_kramers_moderate, dict(COMMON_COLUMNS), cost=_cost,
+KRAMERS_MODERATE = (Method("kramers_moderate", run_kramers_moderate, dict(COMMON_COLUMNS), cost=_cost,
                 batch_size=1 << 16,
                 description="Kramers spatial-diffusion rate (moderate to strong friction)"))

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as C
 
 from ..contact.base import reduced_curvature, reduced_energy, reduced_force
-from ..methods import COMMON_COLUMNS, Method, MethodResult, register
+from ..methods import COMMON_COLUMNS, Method, MethodResult
 from .common import contact_scales, rate_columns
 
 NODES = 16  # Chebyshev-Lobatto nodes per panel
@@ -274,6 +274,6 @@ def _cost(config, rows):
     return np.full(len(rows), 2e-4)
 
 
-register(Method("mfpt", run_mfpt, dict(COMMON_COLUMNS), cost=_cost, batch_size=2048,
+MFPT = (Method("mfpt", run_mfpt, dict(COMMON_COLUMNS), cost=_cost, batch_size=2048,
                 description="exact mean first-passage time of the overdamped a-coordinate "
                             "diffusion (quadrature), rate = 1/MFPT"))

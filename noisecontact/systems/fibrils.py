@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import config as cfg
 from ..config import ConfigError, check_keys, join, read_bool, read_choice, read_float, read_int
-from ..methods import COMMON_COLUMNS, Method, MethodResult, TaskRows, register
+from ..methods import COMMON_COLUMNS, Method, MethodResult, TaskRows
 from ..rates.common import contact_scales, rate_columns
 from ..rates.fibrils import (SINGLE_RATES, bundle_log_rates, endpoint_exponent, exact_moments,
                              meanfield_log_time, sample_rupture_times, single_log_rate)
@@ -155,7 +155,7 @@ def run_meanfield(config, rows) -> MethodResult:
     return MethodResult(cols)
 
 
-register(Method("fibrils_meanfield", run_meanfield, FIBRIL_COLUMNS, systems=("fibrils",),
+FIBRILS_MEANFIELD = (Method("fibrils_meanfield", run_meanfield, FIBRIL_COLUMNS, systems=("fibrils",),
                 batch_size=256, cost=lambda c, r: np.full(len(r), 5e-3),
                 description="mean-field rupture time of the fibril bundle, eq. 15 (quadrature), "
                             "rate = 1/T"))
@@ -254,7 +254,7 @@ def _bundle_cost(config, rows):
     return levels * (per_level + samples * 1e-8) + 5e-3
 
 
-register(Method("fibril_bundle", run_bundle, BUNDLE_COLUMNS, systems=("fibrils",), stochastic=True,
+FIBRIL_BUNDLE = (Method("fibril_bundle", run_bundle, BUNDLE_COLUMNS, systems=("fibrils",), stochastic=True,
                 batch_size=1, cost=_bundle_cost,
                 description="N fibrils, equal load sharing: exact event-driven sampling of the total "
                             "rupture time (death chain with avalanche), rate = 1/mean"))

@@ -36,7 +36,7 @@ import numpy as np
 from .. import config as cfg
 from ..config import (ConfigError, check_keys, join, noise_to_K, read_choice, read_float, read_int,
                       read_values)
-from ..methods import Method, MethodResult, TaskRows, register
+from ..methods import Method, MethodResult, TaskRows
 from ..rates.drift import log_drift_exact
 
 #: columns of both rolling methods, with units
@@ -253,7 +253,7 @@ def run_drift_exact(config, rows) -> MethodResult:
     return MethodResult(cols, warnings=warnings)
 
 
-register(Method("drift_exact", run_drift_exact, dict(ROLLING_COLUMNS), systems=("rolling",),
+DRIFT_EXACT = (Method("drift_exact", run_drift_exact, dict(ROLLING_COLUMNS), systems=("rolling",),
                 batch_size=4096, cost=lambda c, r: np.full(len(r), 1e-3),
                 description="exact overdamped drift velocity on the tilted periodic potential "
                             "(Stratonovich/Risken double integral), rate = velocity / wavelength"))
@@ -398,7 +398,7 @@ def _langevin_cost(config, rows):
     return out
 
 
-register(Method("rolling_langevin", run_rolling_langevin, LANGEVIN_COLUMNS, systems=("rolling",),
+ROLLING_LANGEVIN = (Method("rolling_langevin", run_rolling_langevin, LANGEVIN_COLUMNS, systems=("rolling",),
                 stochastic=True, batch_size=1, cost=_langevin_cost,
                 description="eq. A5 with inertia (BAOAB), drift velocity from independent walkers "
                             "until target_rel_error"))

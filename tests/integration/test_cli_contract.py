@@ -152,7 +152,8 @@ def test_failure_midway_leaves_no_file(tmp_path, monkeypatch):
 
     from noisecontact import methods
 
-    monkeypatch.setitem(methods._REGISTRY, "mfpt", dataclasses.replace(m, run=flaky, batch_size=2))
+    flaky_mfpt = dataclasses.replace(m, run=flaky, batch_size=2)
+    monkeypatch.setitem(methods.METHODS, "mfpt", lambda: flaky_mfpt)
     cfg = write(tmp_path, GOOD)
     monkeypatch.chdir(tmp_path)
     code = cli.main(["sweep", str(cfg), "-o", "out.h5", "--quiet", "--workers", "1"])

@@ -49,7 +49,7 @@ RAG = Method("ragtest", _rag_run, {"value": "1", "label": "", "count": "1"}, sto
 
 @pytest.fixture
 def ragtest(monkeypatch):
-    monkeypatch.setitem(methods._REGISTRY, "ragtest", RAG)
+    monkeypatch.setitem(methods.METHODS, "ragtest", lambda: RAG)
 
 
 def _langevin_available():

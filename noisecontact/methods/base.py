@@ -1,26 +1,25 @@
-"""Registry of methods: name -> how to compute rows of results.
+"""What a method is: `Method` (how to compute rows of results), `MethodResult` (what it
+returns) and the columns every contact-system method writes.
 
 A method takes the validated `Config` and a `TaskRows` (a block of grid rows, arrays
 aligned by row) and returns a `MethodResult` with one value per row for each column.
 The sweep runner splits the grid into work units of `batch_size` rows, maps them over
 the injected pool, and only the parent writes HDF5.  Methods must be pure functions
 of (config, rows): the same rows give bit-identical columns in any process, in any
-order, so sharding and worker counts never change a number.
-
-To add a method: write a module with a `run(config, rows) -> MethodResult`, and call
-`register(Method(...))` at import time from that module; list the module in
-`_METHOD_MODULES` below so it is imported lazily (only when a sweep names it).
+order, so sharding and worker counts never change a number.  The methods themselves
+are listed in `methods/table.py`.
 """
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from ..rows import TaskRows
+
 if TYPE_CHECKING:  # pragma: no cover
-    from .config import Config
+    from ..config import Config
 
 #: columns every contact-system method writes, with their units (HDF5 `units` attribute)
 COMMON_COLUMNS: dict[str, str] = {
@@ -34,25 +33,6 @@ COMMON_COLUMNS: dict[str, str] = {
     "rate_stderr": "1/s",
     "damping_ratio": "1",
 }
-
-
-@dataclass(frozen=True)
-class TaskRows:
-    """A block of grid rows.  `index` are row numbers into the full grid (fixed order:
-    load-major, noise-minor).  `load` is the SI load of the system (P in N for contacts,
-    the bias F in N for rolling), `reduced_load` the load over its critical value, `K` the
-    noise strength in m^2/s^3."""
-
-    index: np.ndarray
-    load: np.ndarray
-    reduced_load: np.ndarray
-    K: np.ndarray
-
-    def __len__(self) -> int:
-        return int(self.index.size)
-
-    def take(self, sel) -> "TaskRows":
-        return TaskRows(self.index[sel], self.load[sel], self.reduced_load[sel], self.K[sel])
 
 
 @dataclass
@@ -85,6 +65,8 @@ class Method:
     description: str = ""
     #: config sections this method reads (for validation: e.g. ("langevin",))
     sections: tuple[str, ...] = ()
+    #: extra lines for `sweep --dry-run` (e.g. auto's per-row choice), or None
+    dry_run_lines: Callable[["Config", TaskRows], list[str]] | None = None
 
 
 def stack_row_values(per_row: list[dict], names, *, ints=(), strings=()) -> dict[str, np.ndarray]:
@@ -100,40 +82,3 @@ def stack_row_values(per_row: list[dict], names, *, ints=(), strings=()) -> dict
         else:
             out[name] = np.array(vals, dtype=float)
     return out
-
-
-_REGISTRY: dict[str, Method] = {}
-
-# method name -> module that registers it (imported on first use, so a sweep compiles
-# and imports only what it names)
-_METHOD_MODULES: dict[str, str] = {
-    "kramers": "noisecontact.rates.kramers",
-    "kramers_moderate": "noisecontact.rates.kramers",
-    "mfpt": "noisecontact.rates.mfpt",
-    "drift_exact": "noisecontact.systems.rolling",
-    "rolling_langevin": "noisecontact.systems.rolling",
-    "fibrils_meanfield": "noisecontact.systems.fibrils",
-    "fibril_bundle": "noisecontact.systems.fibrils",
-    "langevin": "noisecontact.langevin.method",
-    "mfpt_contact": "noisecontact.rates.contact_mfpt",
-    "ams": "noisecontact.langevin.ams",
-    "auto": "noisecontact.rates.auto",
-}
-
-
-def register(method: Method) -> Method:
-    _REGISTRY[method.name] = method
-    return method
-
-
-def known_methods() -> list[str]:
-    return sorted(set(_METHOD_MODULES) | set(_REGISTRY))
-
-
-def get_method(name: str) -> Method:
-    if name not in _REGISTRY and name in _METHOD_MODULES:
-        importlib.import_module(_METHOD_MODULES[name])
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise KeyError(name) from None

@@ -1,0 +1,97 @@
+"""The one table of methods: name -> a loader returning its `Method`.
+
+Every method noisecontact knows is listed here, in one place.  Loaders import their
+module only when called, so a sweep compiles and imports only the methods it names.
+To add a method: write its `Method` constant in a module of this package (a `run(config,
+rows) -> MethodResult` built on the physics in `rates/` or the engine in `langevin/`)
+and add one line below.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+from .base import Method
+
+
+def _kramers() -> Method:
+    from ..rates.kramers import KRAMERS
+    return KRAMERS
+
+
+def _kramers_moderate() -> Method:
+    from ..rates.kramers import KRAMERS_MODERATE
+    return KRAMERS_MODERATE
+
+
+def _mfpt() -> Method:
+    from ..rates.mfpt import MFPT
+    return MFPT
+
+
+def _mfpt_contact() -> Method:
+    from ..rates.contact_mfpt import MFPT_CONTACT
+    return MFPT_CONTACT
+
+
+def _langevin() -> Method:
+    from ..langevin.method import LANGEVIN
+    return LANGEVIN
+
+
+def _ams() -> Method:
+    from ..langevin.ams import AMS
+    return AMS
+
+
+def _auto() -> Method:
+    from ..rates.auto import AUTO
+    return AUTO
+
+
+def _drift_exact() -> Method:
+    from ..systems.rolling import DRIFT_EXACT
+    return DRIFT_EXACT
+
+
+def _rolling_langevin() -> Method:
+    from ..systems.rolling import ROLLING_LANGEVIN
+    return ROLLING_LANGEVIN
+
+
+def _fibrils_meanfield() -> Method:
+    from ..systems.fibrils import FIBRILS_MEANFIELD
+    return FIBRILS_MEANFIELD
+
+
+def _fibril_bundle() -> Method:
+    from ..systems.fibrils import FIBRIL_BUNDLE
+    return FIBRIL_BUNDLE
+
+
+#: method name -> loader.  Public so that tests can add a method (monkeypatch.setitem).
+METHODS: dict[str, Callable[[], Method]] = {
+    "kramers": _kramers,
+    "kramers_moderate": _kramers_moderate,
+    "mfpt": _mfpt,
+    "mfpt_contact": _mfpt_contact,
+    "langevin": _langevin,
+    "ams": _ams,
+    "auto": _auto,
+    "drift_exact": _drift_exact,
+    "rolling_langevin": _rolling_langevin,
+    "fibrils_meanfield": _fibrils_meanfield,
+    "fibril_bundle": _fibril_bundle,
+}
+
+
+def known_methods() -> list[str]:
+    return sorted(METHODS)
+
+
+def get_method(name: str) -> Method:
+    """The `Method` called `name`; KeyError if there is none."""
+    try:
+        loader = METHODS[name]
+    except KeyError:
+        raise KeyError(name) from None
+    return loader()

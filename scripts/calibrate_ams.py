@@ -37,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.langevin import ams, ensemble  # noqa: E402
-from noisecontact.rates.contact_mfpt import contact_overdamped_log_mfpt  # noqa: E402
+from noisecontact.rates.contact_mfpt import contact_overdamped_log_mfpt, contact_overdamped_scales  # noqa: E402
 from noisecontact.rates.mfpt import contact_log_mfpt  # noqa: E402
 
 CFG = """
@@ -91,7 +91,7 @@ def exact(cfg, bkt=None):
 
 def _exact(cfg, rows, setup, lopts):
     if lopts.model == "contact_overdamped":
-        beta_c, tau_c = ensemble.contact_overdamped_scales(setup, lopts, rows.K)
+        beta_c, tau_c = contact_overdamped_scales(setup, lopts, rows.K)
         return -(contact_overdamped_log_mfpt(setup.landscape, rows.reduced_load, beta_c, setup.absorb_at)[0]
                  + math.log(tau_c))
     beta = setup.landscape.energy_scale / setup.kT_eff(rows.K)

@@ -60,7 +60,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..config import check_keys, join, read_choice, read_float, read_int, register_section
+from .. import streams
+from ..readers import check_keys, join, read_choice, read_float, read_int
 from ..contact.base import reduced_energy
 from ..errors import ConfigError
 from ..methods import COMMON_COLUMNS, Method, MethodResult, stack_row_values
@@ -71,7 +72,7 @@ from .steppers import overdamped as od
 from .steppers import contact as ct
 from .steppers import underdamped as ud
 
-AMS_ID = 0x616D7331  # "ams1"
+AMS_ID = streams.AMS
 _FM = {"contract", "arcp", "nsz", "afn", "reassoc"}
 QMAX = od.QMAX
 #: the engine's guarded overdamped steps as module globals (so the kernels below cache):
@@ -145,7 +146,6 @@ def parse_ams(raw, path: str = "ams") -> AMSOptions:
     return o
 
 
-register_section("ams", parse_ams)
 
 # ----------------------------------------------------------------------------------
 # kernels.  Kernel interface: one step of a walker of model family `fam` (0: additive

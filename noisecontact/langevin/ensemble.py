@@ -28,9 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..contact.base import reduced_curvature, reduced_energy, reduced_force
+from ..rates.contact_mfpt import contact_overdamped_scales
+from .. import streams
 from . import estimators, rng
 
-METHOD_ID = 0x6C616E67  # "lang"
+METHOD_ID = streams.LANGEVIN
 THETA = 0.5  # step guard threshold (dt k): never reached where kdt is auto-chosen
 
 #: kdt at max_bias = 0.005 for each scheme (measured: Heun + bridge stays within
@@ -71,16 +73,6 @@ def _thermal_curvature(c, x1, x2, beta, x_wall, in_y: bool) -> float:
     if in_y:
         k = k / x
     return float(k.max())
-
-
-def contact_overdamped_scales(setup, opts, K):
-    """(beta_c, tau_c) of the overdamped A4 model: friction zeta(a) = m a / c_f, noise force
-    m gamma(t), kT_c(a0) = m K c_f / (2 a0), tau_c = (m a0 / c_f) a0^2 / U_b."""
-    ls = setup.landscape
-    a0, Ub = ls.length_scale, ls.energy_scale
-    kT_c = setup.m * np.asarray(K, dtype=float) * opts.friction_length / (2.0 * a0)
-    tau_c = (setup.m * a0 / opts.friction_length) * a0**2 / Ub
-    return Ub / kT_c, tau_c
 
 
 def build_problem(setup, opts, s: float, K: float) -> Problem:

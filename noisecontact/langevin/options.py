@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..config import check_keys, join, read_bool, read_choice, read_float, read_int, register_section
+from ..readers import check_keys, join, read_bool, read_choice, read_float, read_int
 from ..errors import ConfigError
 
 MODELS = ("overdamped", "underdamped", "contact", "contact_overdamped")
@@ -122,4 +122,3 @@ def parse_langevin(raw, path: str = "langevin") -> LangevinOptions:
     return opts
 
 
-register_section("langevin", parse_langevin)

@@ -39,6 +39,16 @@ def reduced_V(c, x):
             + 0.5 * c[..., 3] * x**2 - c[..., 4] * np.log(x))
 
 
+def contact_overdamped_scales(setup, opts, K):
+    """(beta_c, tau_c) of the overdamped A4 model: friction zeta(a) = m a / c_f, noise force
+    m gamma(t), kT_c(a0) = m K c_f / (2 a0), tau_c = (m a0 / c_f) a0^2 / U_b."""
+    ls = setup.landscape
+    a0, Ub = ls.length_scale, ls.energy_scale
+    kT_c = setup.m * np.asarray(K, dtype=float) * opts.friction_length / (2.0 * a0)
+    tau_c = (setup.m * a0 / opts.friction_length) * a0**2 / Ub
+    return Ub / kT_c, tau_c
+
+
 def contact_overdamped_log_mfpt(landscape, s, beta_c, absorb_at: float, ito: bool = False) -> np.ndarray:
     """log(T / tau_c) of the overdamped contact model, start a2, absorbing at absorb_at a1."""
     s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -85,7 +95,6 @@ def contact_overdamped_log_mfpt(landscape, s, beta_c, absorb_at: float, ito: boo
 
 
 def run_mfpt_contact(config, rows) -> MethodResult:
-    from ..langevin.ensemble import contact_overdamped_scales
 
     setup = config.setup
     opts = config.section("langevin")

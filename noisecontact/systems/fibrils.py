@@ -23,14 +23,20 @@ from typing import Mapping
 
 import numpy as np
 
-from .. import config as cfg
-from ..config import ConfigError, check_keys, join, read_bool, read_choice, read_float, read_int
+from .. import streams
+from ..errors import ConfigError
+from ..readers import check_keys, join, read_bool, read_choice, read_float, read_int
+from .contact import CONTACT_KEYS, ContactSetup, parse_contact_system
 from ..methods import COMMON_COLUMNS, Method, MethodResult, TaskRows
 from ..rates.common import contact_scales, rate_columns
 from ..rates.fibrils import (SINGLE_RATES, bundle_log_rates, endpoint_exponent, exact_moments,
                              meanfield_log_time, sample_rupture_times, single_log_rate)
 
 MAX_COUNT = 10_000_000
+
+
+#: top-level config keys this system owns
+FIBRILS_KEYS = CONTACT_KEYS | {"fibrils"}
 
 
 @dataclass(frozen=True)
@@ -47,7 +53,7 @@ class FibrilOptions:
 class FibrilSetup:
     """One fibril's contact setup plus the bundle options."""
 
-    contact: cfg.ContactSetup
+    contact: ContactSetup
     fibrils: FibrilOptions
 
     system = "fibrils"
@@ -92,7 +98,7 @@ class FibrilSetup:
 
 
 def parse_fibrils(raw: Mapping, methods) -> FibrilSetup:
-    contact = cfg._parse_contact_system(raw, methods)
+    contact = parse_contact_system(raw, methods)
     f = raw.get("fibrils")
     if f is None:
         raise ConfigError("fibrils", "required section is missing (single_rate, count)")
@@ -122,8 +128,7 @@ def parse_fibrils(raw: Mapping, methods) -> FibrilSetup:
     return setup
 
 
-cfg.register_system("fibrils", parse_fibrils,
-                    keys={"contact", "particle", "absorb_at", "sweep", "fibrils"})
+
 
 
 # ----------------------------------------------------------------------------------
@@ -174,7 +179,7 @@ BUNDLE_COLUMNS.update({
     "converged": "1",
 })
 
-_TAG = 0x46494252  # "FIBR"
+_TAG = streams.FIBRIL_BUNDLE
 WAITING_DTYPE = np.dtype([("time", "<f8"), ("censored", "?")])
 
 

@@ -33,9 +33,10 @@ from typing import Mapping
 
 import numpy as np
 
-from .. import config as cfg
-from ..config import (ConfigError, check_keys, join, noise_to_K, read_choice, read_float, read_int,
-                      read_values)
+from .. import streams
+from ..errors import ConfigError
+from ..readers import (check_keys, join, noise_to_K, read_choice, read_float, read_int, read_values, read_one_of)
+from .contact import parse_noise
 from ..methods import Method, MethodResult, TaskRows
 from ..rates.drift import log_drift_exact
 
@@ -92,6 +93,10 @@ def parse_langevin_options(raw, path: str = "rolling_langevin") -> LangevinOptio
         chunk_steps=read_int(raw.get("chunk_steps", d.chunk_steps), join(path, "chunk_steps"),
                              low=10, high=10_000_000),
     )
+
+
+#: top-level config keys this system owns
+ROLLING_KEYS = frozenset({"rolling", "sweep", "rolling_langevin"})
 
 
 @dataclass(frozen=True)
@@ -170,7 +175,7 @@ def parse_rolling(raw: Mapping, methods) -> RollingSetup:
     if sweep is None:
         raise ConfigError("sweep", "required section is missing (bias, noise)")
     check_keys(sweep, "sweep", {"bias", "noise"}, required=("bias", "noise"))
-    kind, vals = cfg.read_one_of(sweep["bias"], "sweep.bias", {"reduced", "newton"},
+    kind, vals = read_one_of(sweep["bias"], "sweep.bias", {"reduced", "newton"},
                                  f"'reduced' (F/Fc in (0, {MAX_REDUCED_BIAS:g})) or 'newton' (F > 0, N)")
     if kind == "reduced":
         values = read_values(vals, "sweep.bias.reduced", low=0, high=MAX_REDUCED_BIAS)
@@ -179,7 +184,7 @@ def parse_rolling(raw: Mapping, methods) -> RollingSetup:
         values = read_values(vals, "sweep.bias.newton", low=0, high=MAX_REDUCED_BIAS * Fc,
                              unit=f"N (Fc = {Fc:.6g} N)")
         s = values / Fc
-    noise_kind, noise_values = cfg._parse_noise(sweep["noise"])
+    noise_kind, noise_values = parse_noise(sweep["noise"])
     if noise_kind == "barrier_over_kT" and np.any(s >= 1):
         raise ConfigError("sweep.noise.barrier_over_kT", "needs every bias below Fc (F/Fc < 1): "
                                                           "there is no barrier at or beyond Fc")
@@ -200,7 +205,7 @@ def parse_rolling(raw: Mapping, methods) -> RollingSetup:
     return setup
 
 
-cfg.register_system("rolling", parse_rolling, keys={"rolling", "sweep", "rolling_langevin"})
+
 
 
 # ----------------------------------------------------------------------------------
@@ -274,7 +279,7 @@ LANGEVIN_COLUMNS.update({
     "wall_time": "s",
 })
 
-_TAG = 0x524F4C4C  # "ROLL": stream tag of this method
+_TAG = streams.ROLLING_LANGEVIN
 
 
 def _scales(st: RollingSetup, s: float, kT: float):

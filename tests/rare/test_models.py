@@ -11,7 +11,7 @@ import math
 import pytest
 
 from noisecontact.langevin import ams, ensemble
-from noisecontact.rates.contact_mfpt import contact_overdamped_log_mfpt
+from noisecontact.rates.contact_mfpt import contact_overdamped_log_mfpt, contact_overdamped_scales
 
 from rare_helpers import contact_K, make_config
 
@@ -47,7 +47,7 @@ def test_contact_overdamped_matches_quadrature(bkt):
     rows = cfg.grid()
     lopts = cfg.section("langevin")
     r = ams.run_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
-    beta_c, tau_c = ensemble.contact_overdamped_scales(cfg.setup, lopts, rows.K)
+    beta_c, tau_c = contact_overdamped_scales(cfg.setup, lopts, rows.K)
     exact = -(contact_overdamped_log_mfpt(cfg.setup.landscape, rows.reduced_load, beta_c,
                                           cfg.setup.absorb_at)[0] + math.log(tau_c))
     assert r["stop_reason"] == "target"

@@ -7,7 +7,8 @@ dt is given as dt * k (k the fastest local rate: dt auto uses 0.05 for Heun).  A
 table checks the bias at the auto dt and at 2x it for all three geometries.
 
 Prints markdown tables; writes a plot (time vs |error|) to --plot (default
-bench_accuracy.png).  Usage: python scripts/bench_accuracy.py [--full]
+bench_accuracy.png) and the tables as JSON to --json (default
+docs/benchmarks/bench_accuracy.json).  Usage: python scripts/bench_accuracy.py [--full] [--json PATH]
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import math
 import time
 
 
+from _benchjson import BenchRecord, Table, add_json_option
 from noisecontact import parse_config
 from noisecontact.langevin import ensemble
 from noisecontact.methods import get_method
@@ -60,7 +62,9 @@ def main(argv=None):
                     help="add 1e5-trajectory runs and 3e4 per geometry (about 2.5 CPU minutes; "
                          "the default grid takes ~40 CPU seconds)")
     ap.add_argument("--plot", default="bench_accuracy.png")
+    add_json_option(ap, __file__)
     args = ap.parse_args(argv)
+    record = BenchRecord(__file__, args, __doc__)
     kdts = (0.05, 0.1, 0.2, 0.4)
     sizes = (1000, 10000, 100000) if args.full else (1000, 10000)
     # warm-up: compile or load the cached kernels
@@ -68,9 +72,12 @@ def main(argv=None):
     measure(_config("sphere", 0.5), 0.4, 64, True, "euler", 0)
 
     records = []
-    print("## time vs error: overdamped sphere, P/Pc = 0.5, 4 kT\n")
-    print("| absorb_at | scheme | crossing corr. | dt k | trajectories | CPU s | rate - exact | std. err. |")
-    print("|---:|---|---|---:|---:|---:|---:|---:|")
+    t_err = Table("Time vs error: overdamped sphere, P/Pc = 0.5, 4 kT",
+                  ["absorb_at", "scheme", "crossing corr.", "dt k", "trajectories", "CPU s", "rate - exact",
+                   "std. err."],
+                  ["g", "", "", "g", "d", ".3f", "+.2%", ".2%"])
+    print("## " + t_err.title + "\n")
+    print(t_err.header())
     for absorb in (1.0, 0.5):
         cfg = _config("sphere", absorb)
         for scheme in ("heun", "euler"):
@@ -81,19 +88,25 @@ def main(argv=None):
                             continue  # their bias is visible at 1e4 already
                         dev, se, cpu, _ = measure(cfg, kdt, n, correct, scheme, seed=n + int(kdt * 1000))
                         records.append((absorb, scheme, correct, kdt, n, cpu, dev, se))
-                        print(f"| {absorb} | {scheme} | {'yes' if correct else 'no'} | {kdt} | {n} | {cpu:.3f} | "
-                              f"{dev:+.2%} | {se:.2%} |", flush=True)
+                        t_err.add(absorb, scheme, "yes" if correct else "no", kdt, n, cpu, dev, se)
+                        print(t_err.row_markdown(t_err.rows[-1]), flush=True)
 
-    print("\n## bias at dt auto (dt k = 0.05) and 2x, Heun + crossing correction, all geometries\n")
-    print("| geometry | P/Pc | barrier/kT | dt k | trajectories | rate - exact | std. err. |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    t_geo = Table("Bias at dt auto (dt k = 0.05) and 2x, Heun + crossing correction, all geometries",
+                  ["geometry", "P/Pc", "barrier/kT", "dt k", "trajectories", "rate - exact", "std. err."],
+                  ["", "g", "g", "g", "d", "+.2%", ".2%"])
+    print("\n## " + t_geo.title + "\n")
+    print(t_geo.header())
     n = 30000 if args.full else 4000
     for geo in GEOS:
         for s, bkt in ((0.3, 3.0), (0.8, 6.0)):
             cfg = _config(geo, 0.5, bkt=bkt, s=s)
             for kdt in (0.05, 0.1):
                 dev, se, _cpu, _ = measure(cfg, kdt, n, True, "heun", seed=7)
-                print(f"| {geo} | {s} | {bkt} | {kdt} | {n} | {dev:+.2%} | {se:.2%} |", flush=True)
+                t_geo.add(geo, s, bkt, kdt, n, dev, se)
+                print(t_geo.row_markdown(t_geo.rows[-1]), flush=True)
+    record.write(args.json, [t_err, t_geo], notes=[
+        "dt is given as dt * k, k the fastest local rate; dt auto uses dt k = 0.05 for Heun.",
+        "std. err. = 1/sqrt(n_events), the relative standard error of the rate."])
 
     try:
         import matplotlib

@@ -1,6 +1,6 @@
 """Points per second of the deterministic methods, beside baselines measured in the same run.
 
-    python scripts/bench_analytic.py [--points N]
+    python scripts/bench_analytic.py [--points N] [--json PATH]
 
 kramers: ours (cancellation-free, log-space, all geometries) vs a plain NumPy eq. 4b + 6
          for the sphere (what a user would write; it loses digits near Pc and underflows).
@@ -19,6 +19,7 @@ import numpy as np
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+from _benchjson import BenchRecord, Table, add_json_option  # noqa: E402
 from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.methods import TaskRows, get_method  # noqa: E402
 from noisecontact.rates.mfpt import nested_quad_log_mfpt  # noqa: E402
@@ -77,11 +78,18 @@ def main():
     ap.add_argument("--points", type=int, default=200_000, help="points for the kramers timing")
     ap.add_argument("--mfpt-points", type=int, default=4096)
     ap.add_argument("--quad-points", type=int, default=20, help="points for the scipy.quad baseline")
+    add_json_option(ap, __file__)
     args = ap.parse_args()
+    record = BenchRecord(__file__, args, __doc__)
     rng = np.random.default_rng(1)
     import warnings
 
     warnings.filterwarnings("ignore")
+    table = Table("Deterministic methods: points per second (single thread, P/Pc uniform in 0.02-0.98, "
+                  "barriers 0.5-60 kT)",
+                  ["method", "geometry", "points/s", "baseline (same run)", "baseline points/s", "ratio",
+                   "accuracy"],
+                  ["", "", ".3g", "", ".3g", ".3g", ""])
     print(f"{'method':<8} {'geometry':<7} {'ours pts/s':>12} {'baseline':<22} {'base pts/s':>11} {'ratio':>8}  accuracy")
     for geometry in ("sphere", "flat", "cone"):
         cfg = parse_config(CONFIG.format(geometry=geometry, extra=EXTRA[geometry]))
@@ -94,8 +102,11 @@ def main():
             t_np, base = timed(numpy_eq6, cfg, rows)
             acc = np.max(np.abs(res.columns["log_rate"] - base))
             line += f"{'numpy eq. 4b+6':<22} {args.points / t_np:11.3g} {t_np / t_ours:8.2f}  max|dlog| {acc:.2e}"
+            table.add("kramers", geometry, args.points / t_ours, "plain NumPy eq. 4b + 6", args.points / t_np,
+                      t_np / t_ours, f"max abs diff in ln rate {acc:.1e}")
         else:
             line += f"{'-':<22} {'-':>11} {'-':>8}"
+            table.add("kramers", geometry, args.points / t_ours, None, None, None, None)
         print(line, flush=True)
     for geometry in ("sphere", "flat", "cone"):
         cfg = parse_config(CONFIG.format(geometry=geometry, extra=EXTRA[geometry]))
@@ -107,9 +118,18 @@ def main():
         t_q, base = timed(quad_reference, cfg, sub, repeat=1)
         ours_sub = mf.run(cfg, sub).columns["log_rate"]
         acc = np.max(np.abs(np.expm1(ours_sub - base)))
+        ratio = (t_q / args.quad_points) / (t_ours / args.mfpt_points)
         print(f"{'mfpt':<8} {geometry:<7} {args.mfpt_points / t_ours:12.3g} {'scipy quad (nested)':<22} "
-              f"{args.quad_points / t_q:11.3g} {(t_q / args.quad_points) / (t_ours / args.mfpt_points):8.0f}"
+              f"{args.quad_points / t_q:11.3g} {ratio:8.0f}"
               f"  max rel diff {acc:.1e} (P/Pc 0.02-0.98, 0.5-60 kT)", flush=True)
+        table.add("mfpt", geometry, args.mfpt_points / t_ours, "nested scipy quad", args.quad_points / t_q,
+                  ratio, f"max rel diff {acc:.0e}")
+    print()
+    print(table.markdown())
+    record.write(args.json, [table], notes=[
+        "ratio = ours / baseline in points per second (below 1: the baseline is faster).",
+        "Our kramers integrates the barrier near Pc instead of subtracting two nearly equal energies "
+        "(the naive form loses all digits as P -> Pc), which is why it is slower than plain NumPy."])
 
 
 if __name__ == "__main__":

@@ -11,7 +11,8 @@ absorbing at 0.5 a1, start at a2; exact rate from the `mfpt` quadrature.
 All run single-threaded at the same dt (ours: dt auto, dt k = 0.05).  Reported: trajectory
 steps per CPU second, wall time to a 1% relative standard error (10^4 ruptures; measured
 measured: the baselines also run 10^4 trajectories to completion), and the rate's
-deviation from exact with its standard error.  Usage: python scripts/bench_langevin.py
+deviation from exact with its standard error.
+Usage: python scripts/bench_langevin.py [--json PATH]
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import time
 import numba as nb
 import numpy as np
 
+from _benchjson import BenchRecord, Table, add_json_option
 from noisecontact import parse_config
 from noisecontact.langevin import ensemble
 from noisecontact.methods import get_method
@@ -87,7 +89,9 @@ def _numba_np_random(c, x0, b, beta, dt, n, seed):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline-trajectories", type=int, default=10000)
+    add_json_option(ap, __file__)
     args = ap.parse_args(argv)
+    record = BenchRecord(__file__, args, __doc__)
 
     rows_out = []
     cfg = parse_config(CONFIG.replace("SCHEME", "heun"))
@@ -126,14 +130,26 @@ def main(argv=None):
     rows_out.append(("numba + np.random.normal", steps / cpu, wall * 1e4 / n, T_exact / t.mean() - 1,
                      1 / math.sqrt(n), n, dt * prob.k_scale))
 
-    print(f"overdamped sphere, P/Pc = 0.5, barrier 4 kT, dt k = {dt * prob.k_scale:.3g}, "
-          f"exact rate {exact:.6g} 1/s (mfpt), exact MFPT {T_exact:.4g} tau0 = {T_exact / dt:.3g} steps")
+    head = (f"overdamped sphere, P/Pc = 0.5, barrier 4 kT, dt k = {dt * prob.k_scale:.3g}, "
+            f"exact rate {exact:.6g} 1/s (mfpt), exact MFPT {T_exact:.4g} tau0 = {T_exact / dt:.3g} steps")
+    print(head)
     print()
-    print("| engine | M steps / CPU s | ratio (ours/this) | wall to 1% (s) | rate - exact | std. err. | trajectories |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    table = Table("Langevin engine against plain baselines (overdamped sphere, P/Pc = 0.5, 4 kT, "
+                  "single thread)",
+                  ["engine", "M steps / CPU s", "ours / this (x)", "wall to 1% (s)", "rate - exact",
+                   "std. err.", "trajectories"],
+                  ["", ".0f", ".1f", "", "+.2%", ".2%", "d"], align=list("lrrrrrr"))
     for name, sps, wall, dev, se, ntraj, _kdt in rows_out:
         extrap = "" if name.startswith("ours") or ntraj >= 10000 else " (extrap.)"
-        print(f"| {name} | {sps / 1e6:.0f} | {ours / sps:.1f}x | {wall:.2f}{extrap} | {dev:+.2%} | {se:.2%} | {ntraj} |")
+        table.add(name, sps / 1e6, ours / sps, f"{wall:.2f}{extrap}", dev, se, ntraj)
+    print(table.markdown())
+    record.write(args.json, [table], facts={
+        "dt_k": dt * prob.k_scale, "exact_rate_per_s": exact, "exact_mfpt_tau0": T_exact,
+        "exact_mfpt_steps": T_exact / dt,
+        "steps_per_cpu_s": {name: sps for name, sps, *_ in rows_out}},
+        notes=[head, "Same seed in every run, so the rate columns repeat exactly between runs. "
+               "Baselines use the same dt without a crossing correction, so their deviation includes "
+               "the monitoring bias."])
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ dt: auto (Heun + Brownian bridge, the engine's calibrated step).  For each barri
 * plain NumPy Euler-Maruyama throughput (vectorised over 4096 walkers), the baseline
   the team rules ask every benchmark to print.
 
-Usage: python scripts/bench_rare.py [--quick] [--bf-max-steps 3e8]
+Usage: python scripts/bench_rare.py [--quick] [--bf-max-steps 3e8] [--json PATH]
 """
 from __future__ import annotations
 
@@ -26,6 +26,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from _benchjson import BenchRecord, Table, add_json_option  # noqa: E402
 from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.langevin import ams, ensemble  # noqa: E402
 from noisecontact.rates.mfpt import contact_log_mfpt  # noqa: E402
@@ -63,7 +64,9 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="barriers 5, 15, 25 only")
     ap.add_argument("--target", type=float, default=0.05)
     ap.add_argument("--bf-max-steps", type=float, default=3e8)
+    add_json_option(ap, __file__)
     a = ap.parse_args(argv)
+    record = BenchRecord(__file__, a, __doc__)
     barriers = [5, 15, 25] if a.quick else [5, 10, 15, 20, 25]
     # warm-up (compile / load caches) outside the timings
     w = parse_config(CFG % (5, 0.5))
@@ -100,22 +103,39 @@ def main(argv=None):
             bf_kind = "extrapolated"
             bf_dev = math.nan
         rows_out.append((bk, r, ams_wall, exact, bf_steps, bf_wall, bf_kind, bf_dev))
-    print(f"# overdamped sphere, P/Pc = 0.5, target {a.target:.0%} relative error, dt: auto "
-          f"(k dt = {rows_out[0][1]['k_dt']:.3g})")
-    print(f"# throughput: brute-force engine {bf_rate:.3g} steps/s, AMS kernel "
-          f"{np.mean([x[1]['n_steps'] / x[2] for x in rows_out]):.3g} steps/s, plain NumPy EM "
-          f"{np_rate:.3g} steps/s (engine/NumPy = {bf_rate / np_rate:.1f}x)")
-    print("| dU/kT | ln p(reach) | AMS levels | AMS replicas | AMS steps | AMS wall (s) | AMS error | "
-          "(AMS - exact)/se | brute-force steps | brute-force wall (s) | brute force | speed-up (wall) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    head = (f"overdamped sphere, P/Pc = 0.5, target {a.target:.0%} relative error, dt: auto "
+            f"(k dt = {rows_out[0][1]['k_dt']:.3g})")
+    ams_rate = float(np.mean([x[1]['n_steps'] / x[2] for x in rows_out]))
+    thr = (f"throughput: brute-force engine {bf_rate:.3g} steps/s, AMS kernel "
+           f"{ams_rate:.3g} steps/s, plain NumPy EM "
+           f"{np_rate:.3g} steps/s (engine/NumPy = {bf_rate / np_rate:.1f}x)")
+    print("# " + head)
+    print("# " + thr)
+    table = Table("Cost of a rate at target relative error: AMS against brute force (" + head + ")",
+                  ["dU/kT", "ln p(reach)", "AMS levels", "AMS replicas", "AMS steps", "AMS wall (s)",
+                   "AMS error", "(AMS - exact)/se", "brute-force steps", "brute-force wall (s)", "brute force",
+                   "speed-up (wall)"],
+                  ["g", ".2f", ".0f", "d", ".3g", ".2f", ".3f", "+.2f", ".3g", ".3g", "", ".3g"])
     for bk, r, aw, exact, bs, bw, kind, bdev in rows_out:
         dev = (r["log_rate"] - exact) / r["log_rate_stderr"]
-        print(f"| {bk} | {r['log_p_reach']:.2f} | {r['n_levels']:.0f} | {r['n_replicas']} | {r['n_steps']:.3g} | "
-              f"{aw:.2f} | {r['log_rate_stderr']:.3f} | {dev:+.2f} | {bs:.3g} | {bw:.3g} | {kind} | {bw / aw:.3g} |")
+        table.add(bk, r["log_p_reach"], r["n_levels"], int(r["n_replicas"]), r["n_steps"], aw,
+                  r["log_rate_stderr"], dev, bs, bw, kind, bw / aw)
+    print(table.markdown())
+    thr_table = Table("Throughput in the same run", ["kernel", "steps/s"], ["", ".2g"])
+    thr_table.add("brute-force engine", bf_rate)
+    thr_table.add("AMS kernel (scalar, one walker at a time)", ams_rate)
+    thr_table.add("plain vectorised NumPy Euler-Maruyama", np_rate)
     lo_, hi_ = rows_out[0], rows_out[-1]
     slope = math.log(hi_[1]["n_steps"] / lo_[1]["n_steps"]) / math.log(hi_[0] / lo_[0])
-    print(f"# AMS steps grow like (dU/kT)^{slope:.2f} from {lo_[0]} to {hi_[0]} kT; brute force like "
-          f"exp(dU/kT) (x{hi_[4] / lo_[4]:.3g})")
+    growth = (f"AMS steps grow like (dU/kT)^{slope:.2f} from {lo_[0]} to {hi_[0]} kT; brute force like "
+              f"exp(dU/kT) (x{hi_[4] / lo_[4]:.3g})")
+    print("# " + growth)
+    record.write(a.json, [table, thr_table],
+                 facts={"ams_steps_exponent": slope, "brute_force_steps_per_s": bf_rate,
+                        "ams_steps_per_s": ams_rate, "numpy_steps_per_s": np_rate},
+                 notes=[thr, growth, "Brute force is measured where its predicted cost is below "
+                        "--bf-max-steps and extrapolated beyond as (exact MFPT / dt) x 1/target^2 "
+                        "trajectories at the measured brute-force throughput."])
 
 
 if __name__ == "__main__":

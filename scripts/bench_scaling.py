@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Scaling of the sweep machinery: workers, shards, per-unit / per-shard overhead, merge.
 
-    python scripts/bench_scaling.py            # ~30-60 s on 2 cores
+    python scripts/bench_scaling.py [--repeat N] [--json PATH]    # ~30-60 s on 2 cores
 
 Measures, on one deterministic sweep (kramers + mfpt, 2000 rows, work units of 25 rows):
   * a plain NumPy baseline: the same method calls on the same row blocks, no sweep
@@ -12,7 +12,7 @@ Measures, on one deterministic sweep (kramers + mfpt, 2000 rows, work units of 2
   * the durable-commit cost per work unit (fsync'd journal record);
 and, if the `langevin` method is available, the Langevin cost per step and per
 trajectory and the stored bytes per waiting time, then prints the extrapolation to a
-10^4-point, 10^6-trajectory-per-point sweep on 64 nodes used in docs/sections/cluster.md.
+10^4-point, 10^6-trajectory-per-point sweep on 64 nodes used in docs/cluster.md.
 Timings on a shared machine are noisy; each number is the best of `--repeat` runs.
 """
 from __future__ import annotations
@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _benchjson import BenchRecord, Table, add_json_option
 from noisecontact.cli_merge import merge_parts
 from noisecontact.config import parse_config
 from noisecontact.methods import get_method
@@ -75,7 +76,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--batch", type=int, default=25, help="rows per work unit")
+    add_json_option(ap, __file__)
     args = ap.parse_args()
+    record = BenchRecord(__file__, args, __doc__)
+    tables, facts = [], {}
     cfg = parse_config(CONFIG)
     grid = cfg.grid()
     n_rows = len(grid)
@@ -123,15 +127,23 @@ def main():
         print(f"sweep: {n_rows} rows x {len(methods)} methods (kramers, mfpt), {n_units} work units of "
               f"<= {args.batch} rows; best of {args.repeat}")
         print()
-        print(f"{'run':<34}{'wall s':>9}{'rows/s':>10}{'vs baseline':>13}")
         rows_total = n_rows * len(methods)
-        for label, t in (("plain NumPy baseline (no I/O)", t_base),
-                         ("sweep, default units (2), 1 worker", t_def), ("sweep, 1 worker", t1),
-                         ("sweep, 2 workers", t2), ("4 shards in sequence (1 worker)", t_sh),
-                         ("  + merge of the 4 shards", t_sh + t_merge)):
-            print(f"{label:<34}{t:>9.3f}{rows_total / t:>10.0f}{t / t_base:>12.2f}x")
+        table = Table(f"Sweep machinery: {n_rows} rows x {len(methods)} methods (kramers, mfpt), "
+                      f"{n_units} work units of <= {args.batch} rows; best of {args.repeat}",
+                      ["run", "wall s", "rows/s", "vs plain NumPy baseline (x)"], ["", ".3f", ".0f", ".2f"])
+        for label, t in (("plain NumPy baseline (same method calls, no journal, no HDF5)", t_base),
+                         ("sweep, default work units, 1 worker", t_def),
+                         (f"sweep, --max-batch {args.batch} ({n_units} units), 1 worker", t1),
+                         ("same, 2 workers", t2), ("4 shards one after another (1 worker)", t_sh),
+                         ("+ merge of the 4 shards", t_sh + t_merge)):
+            table.add(label, t, rows_total / t, t / t_base)
+        tables.append(table)
+        print(table.markdown())
         print()
         per_unit = (t1 - t_base) / n_units
+        facts.update(overhead_per_unit_ms=1e3 * per_unit, speedup_2_workers=t1 / t2,
+                     overhead_per_shard_ms=(t_sh - t1) / 4 * 1e3, shard_walls_s=shard_times,
+                     merge_4_shards_ms=t_merge * 1e3)
         print(f"overhead per work unit (journal commit, fsync, assembly): {1e3 * per_unit:.2f} ms "
               f"({1e6 * (t1 - t_base) / rows_total:.1f} us per (method, row))")
         print(f"speed-up 2 workers vs 1: {t1 / t2:.2f}x")
@@ -149,6 +161,7 @@ def main():
             lv_ok = False
         if not lv_ok:
             print("\nlangevin not available: no trajectory-cost extrapolation")
+            record.write(args.json, tables, facts)
             return
         lcfg = parse_config(LANGEVIN.replace("{store}", "true"))
         ncfg = parse_config(LANGEVIN.replace("{store}", "false"))
@@ -168,6 +181,8 @@ def main():
         print(f"\nlangevin (overdamped default, P/Pc = 0.5, dU/kT = 3): {n_traj} trajectories, "
               f"{steps_per_traj:.0f} steps each, {1e9 * s_per_step:.2f} ns per step, "
               f"{1e6 * t_l / n_traj:.1f} us per trajectory; waiting times stored: {wt_bytes:.2f} B each")
+        facts.update(langevin_steps_per_trajectory=steps_per_traj, langevin_ns_per_step=1e9 * s_per_step,
+                     langevin_us_per_trajectory=1e6 * t_l / n_traj, waiting_time_bytes=wt_bytes)
 
         # workers on compute-heavy units (Langevin: 8 rows, 2048 trajectories each)
         wcfg = parse_config(LANGEVIN.replace("{store}", "false").replace("[3]", "[2.5, 3, 3.5, 4]")
@@ -184,6 +199,7 @@ def main():
             tw[w] = best(go, 1)
         print(f"langevin sweep, 8 rows x 2048 trajectories: 1 worker {tw[1]:.2f} s, 2 workers {tw[2]:.2f} s "
               f"(speed-up {tw[1] / tw[2]:.2f}x; the machine is shared, so < 2x)")
+        facts.update(langevin_sweep_1_worker_s=tw[1], langevin_sweep_2_workers_s=tw[2])
 
         # merge of ragged data (synthetic: 4 rows x 10^6 exponential waiting times)
         from noisecontact import methods as _methods
@@ -199,7 +215,11 @@ def main():
                 out.append(a)
             return MethodResult({"rate": np.ones(len(rows))}, ragged={"waiting_times": out})
 
-        _methods.register(Method("synth_wt", synth, {"rate": "1/s"}, batch_size=1, description="bench"))
+        synth_method = Method("synth_wt", synth, {"rate": "1/s"}, batch_size=1, description="bench")
+        if hasattr(_methods, "METHODS"):  # the explicit table of methods/table.py
+            _methods.METHODS["synth_wt"] = lambda: synth_method
+        else:  # the registry of the older methods.py
+            _methods.register(synth_method)
         scfg = parse_config(CONFIG.replace("[kramers, mfpt]", "[synth_wt]")
                             .replace("{start: 0.1, stop: 0.95, num: 40}", "[0.3, 0.6]")
                             .replace("{start: 2, stop: 20, num: 50}", "[3, 6]"))
@@ -209,6 +229,7 @@ def main():
         mb = (tmp / "sm.h5").stat().st_size / 1e6
         print(f"merge with waiting times (synthetic, 4 x 10^6): {mb:.1f} MB in {t_lm:.3f} s "
               f"({mb / t_lm:.0f} MB/s raw chunk copy)")
+        facts.update(ragged_merge_MB=mb, ragged_merge_s=t_lm, ragged_merge_MB_per_s=mb / t_lm)
 
         points, traj, nodes, cores = 1e4, 1e6, 64, 32
         core_h = points * traj * t_l / n_traj / 3600
@@ -221,6 +242,17 @@ def main():
               f"(store_waiting_times: false) the file is ~{points * 600 / 1e6:.0f} MB")
         print(f"  merge: ~{size_gb * 1e3 / max(mb / t_lm, 1e-9) / 60:.3g} min at the measured copy rate "
               f"(bound by disk bandwidth on a real cluster)")
+        facts.update(extrapolation_core_hours=core_h, extrapolation_wall_h=core_h / (nodes * cores),
+                     extrapolation_waiting_times_GB=size_gb)
+        extra = Table("Measured costs", ["quantity", "value"], ["", ".3g"])
+        for key in ("overhead_per_unit_ms", "overhead_per_shard_ms", "merge_4_shards_ms", "speedup_2_workers",
+                    "langevin_ns_per_step", "langevin_us_per_trajectory", "waiting_time_bytes",
+                    "ragged_merge_MB_per_s", "extrapolation_core_hours", "extrapolation_waiting_times_GB"):
+            extra.add(key, facts[key])
+        tables.append(extra)
+        record.write(args.json, tables, facts, notes=[
+            "Extrapolation: 1e4 points x 1e6 trajectories at the measured per-trajectory cost "
+            "(barrier 3 kT; cost grows ~e^(dU/kT) for higher barriers), 64 nodes x 32 cores, perfect scaling."])
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

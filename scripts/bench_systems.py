@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Speed of the rolling and fibril methods, each against a plain NumPy baseline run here.
 
-    python scripts/bench_systems.py [--quick]
+    python scripts/bench_systems.py [--quick] [--json PATH]
 
 1. drift_exact points per second (U_b/kT = 20, F/Fc = 0.5 and a spread of points),
    baseline: the direct double integral on a 1000 x 1000 grid (trapezoid x Gauss), which
@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from _benchjson import BenchRecord, Table, add_json_option  # noqa: E402
 from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.rates.drift import direct_log_J, log_J  # noqa: E402
 from noisecontact.rates.fibrils import bundle_log_rates, sample_rupture_times  # noqa: E402
@@ -47,6 +48,9 @@ def cpu(fn, min_time=0.5):
 
 def bench_drift(quick):
     rows = []
+    table = Table("drift_exact: points per CPU-second",
+                  ["point", "ours", "baseline: direct double integral", "ratio", "accuracy"],
+                  ["", ".1f", ".1f", ".1f", ""])
     n = 200 if quick else 1000
     for label, b, s in (("U_b/kT=20, F/Fc=0.5", 20.0, 0.5), ("U_b/kT=200, F/Fc=0.9", 200.0, 0.9),
                         ("U_b/kT=4e4, F/Fc=0.99 (40 kT)", 4e4, 0.99)):
@@ -57,11 +61,14 @@ def bench_drift(quick):
             tb = cpu(lambda: direct_log_J(b, np.pi * b * s, nx=1000, ny=50))
             err = abs(log_J(b, np.pi * b * s)[0] - direct_log_J(b, np.pi * b * s))
             base = f"{1 / tb:10.1f}  {tb / t:8.1f}x   |ours - fine direct| = {err:.1e}"
+            table.add(label, 1 / t, 1 / tb, tb / t, f"|ours - fine direct| = {err:.1e}")
         else:
             base = "       -         -    (direct grid infeasible: peaks of width ~1e-3)"
+            table.add(label, 1 / t, None, None, "direct grid infeasible: peaks of width ~1e-3")
         rows.append(f"  {label:32s} {1 / t:10.1f}  {base}")
     print("drift_exact (points per CPU-second)      ours   baseline    ratio")
     print("\n".join(rows))
+    return table
 
 
 def bench_bundle(quick):
@@ -76,6 +83,9 @@ method: [fibril_bundle]
     st = cfg.setup
     K = float(cfg.grid().K[0])
     print("fibril_bundle (realisations per CPU-second)   ours     baseline    ratio   (rates setup, s)")
+    table = Table("fibril_bundle: realisations per CPU-second (kramers rates, s0 = 0.5, 10 kT)",
+                  ["N", "ours", "baseline: Python event loop", "ratio", "rates setup (s)"],
+                  ["d", ".1f", ".1f", ".1f", ".3f"])
     for N in (100, 10_000):
         t0 = time.process_time()
         _k, ll, _ka = bundle_log_rates(st, 0.5, K, N, "kramers")
@@ -94,6 +104,8 @@ method: [fibril_bundle]
 
         tb = cpu(loop, 0.5) / 20
         print(f"  N = {N:<6d}                        {1 / t:12.1f} {1 / tb:12.1f}  {tb / t:7.1f}x   ({t_setup:.3f})")
+        table.add(N, 1 / t, 1 / tb, tb / t, t_setup)
+    return table
 
 
 def bench_langevin(quick):
@@ -130,19 +142,27 @@ def bench_langevin(quick):
     base = W * nb / tb
     print("rolling_langevin (walker-steps per CPU-second, one core)")
     print(f"  numba BAOAB kernel (lanes) {ours:12.3g}   NumPy BAOAB (256 walkers) {base:10.3g}   ratio {ours / base:6.1f}x")
+    table = Table("rolling_langevin: walker-steps per CPU-second, one core",
+                  ["ours: numba BAOAB kernel (256 lanes)", "baseline: NumPy BAOAB (256 walkers)", "ratio"],
+                  [".3g", ".3g", ".1f"])
+    table.add(ours, base, ours / base)
+    return table
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    add_json_option(ap, __file__)
     a = ap.parse_args(argv)
+    record = BenchRecord(__file__, a, __doc__)
     t0 = time.perf_counter()
-    bench_drift(a.quick)
+    tables = [bench_drift(a.quick)]
     print()
-    bench_bundle(a.quick)
+    tables.append(bench_bundle(a.quick))
     print()
-    bench_langevin(a.quick)
+    tables.append(bench_langevin(a.quick))
     print(f"\n(total {time.perf_counter() - t0:.1f} s wall)")
+    record.write(a.json, tables)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ particle:
   tau_L: 0.01          # s
 absorb_at: 0.5
 fibrils:
-  single_rate: paper_eq14 # the paper's eq. 14, nu0 = W tau_L / m (NOTES.md)
+  single_rate: paper_eq14 # the paper's eq. 14, nu0 = W tau_L / m (docs/physics.md, "Fibrils")
   count: 100
   target_rel_error: 0.01
 sweep:

@@ -1,8 +1,9 @@
 # Fig. A1 of the paper: the appendix contact model, eq. A4, in its overdamped limit (the
 # paper: "we treat the term 4 pi T sigma0^2 / E* of equation A4 as an empirical parameter
 # in an overdamped limit"), friction zeta(a) = m a / c_f with c_f = m E* / (4 pi sigma0^2 T)
-# = 12 ns m, Stratonovich noise (NOTES.md).  Rates by adaptive multilevel splitting with
-# error bars, beside the exact quadrature of the same model (mfpt_contact).
+# = 12 ns m, Stratonovich noise (docs/physics.md, "Stratonovich, not Ito").  Rates by
+# adaptive multilevel splitting with error bars, beside the exact quadrature of the same
+# model (mfpt_contact).
 #
 # Noise: barrier_over_kT is Delta U / kT_eff with kT_eff = m K tau_L / 2 (the a-coordinate
 # temperature); this model's own temperature is kT_c = m K c_f / (2 a0(0)) = kT_eff * c_f /

@@ -1,5 +1,5 @@
-# Flat punch (eq. 9 read as in NOTES.md): a contact of radius a <= a_p under a rigid
-# punch of radius a_p; barrier ~ (1 - P/Pc)^2 near Pc.
+# Flat punch (eq. 9 read as in docs/physics.md, "The flat punch"): a contact of radius
+# a <= a_p under a rigid punch of radius a_p; barrier ~ (1 - P/Pc)^2 near Pc.
 name: flat-punch
 contact:
   geometry: flat

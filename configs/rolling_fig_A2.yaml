@@ -1,5 +1,6 @@
 # Rolling on a tilted sinusoidal potential (appendix, eqs. A5-A6; fig. A2).
-# lambda, tau_L and U_b are the paper's fig. A2 values; the paper gives no mass (NOTES.md),
+# lambda, tau_L and U_b are the paper's fig. A2 values; the paper gives no mass
+# (docs/physics.md, "Rolling on a tilted periodic potential"), so
 # m = 4.2 ug (the mass of fig. 2) is our choice: damping ratio omega*(7/5)*tau_L = 0.40.
 # Runtime: ~1 min on one core (rolling_langevin dominates).
 name: rolling_fig_A2

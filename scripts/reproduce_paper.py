@@ -153,7 +153,7 @@ def _geometry_figure(ctx, config_name, figure, paper_n, tag):
     dr = res.tables["kramers"]["damping_ratio"]
     rows.append(ctx.row(figure, "omega_b tau_L (eq. 2 needs << 1)", "not stated",
                         ours=f"{dr.min():.3g} - {dr.max():.3g}",
-                        procedure="barrier frequency x tau_L at the sweep's loads (NOTES.md: underdamped)",
+                        procedure="barrier frequency x tau_L at the sweep's loads (docs/physics.md, \"Two inertias: the a-coordinate mass and eq. A4\": underdamped)",
                         ranges=f"P/Pc {s.min():.2g}-{s.max():.2g}"))
     return rows
 
@@ -174,7 +174,7 @@ def cone(ctx):
 
 
 def constants(ctx):
-    """Known misprints of the paper (NOTES.md), computed."""
+    """Known misprints of the paper (docs/physics.md, "Units and dimensionless scales" and "The flat punch"), computed."""
     from noisecontact.contact import FlatPunch
 
     rows = [ctx.row("eq. 7 / A2", "U_b coefficient (6 pi)^(5/3) / 10", "13.3",

@@ -48,7 +48,7 @@ def fig_A2_rolling(ctx):
                                                          "rolling_langevin" else ", unweighted")))
         fr2, _ = ctx.fit(path, method, B_physical=True)
         rows.append(ctx.row("fig. A2 rolling", f"n, {label}, B = 2U_b/(m tau_L)", "1.5", fr2,
-                            procedure="as above with B fixed: abscissa 2 U_b phi^n / (m K tau_L) (NOTES.md)"))
+                            procedure="as above with B fixed: abscissa 2 U_b phi^n / (m K tau_L) (docs/physics.md, \"Rolling on a tilted periodic potential\")"))
     # the barrier itself: Delta V / U_b = sin(theta) - s theta ~ (2 phi)^{3/2} / 3
     s = np.unique(read_results(path).grid["reduced_load"])
     du = st.reduced_barrier(s)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib.util
 import re
 import subprocess
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -108,6 +109,13 @@ def links_of(text: str):
             yield no, m.group(1)
 
 
+def test_placeholder_paths_are_checked_up_to_their_directory(monkeypatch):
+    fake = (("a.md", "see docs/benchmarks/<script>.json and docs/nowhere.md."),)
+    monkeypatch.setattr(sys.modules[__name__], "tracked_text_files", lambda: fake)
+    got = [p for _n, _l, p in cited_docs_paths()]
+    assert got == ["docs/benchmarks/", "docs/nowhere.md"]
+
+
 def test_slug_rules():
     assert github_slug("Stratonovich, not Ito") == "stratonovich-not-ito"
     assert github_slug("Two inertias: the a-coordinate mass and eq. A4") == \
@@ -124,11 +132,18 @@ _DOCS_PATH = re.compile(r"(?<![\w./-])docs/[\w./-]*")
 
 
 def cited_docs_paths():
+    """(file, line, path) of every docs/... path cited.  A path that runs into a placeholder
+    or a glob (docs/benchmarks/<script>.json, docs/benchmarks/*.json) is checked up to its
+    directory."""
     for name, text in tracked_text_files():
+        if name == THIS:
+            continue  # names docs/sections only to search for it
         for no, line in enumerate(text.splitlines(), 1):
             for m in _DOCS_PATH.finditer(line):
-                path = m.group(0).rstrip(".,;:")
-                yield name, no, path
+                path = m.group(0)
+                if line[m.end():m.end() + 1] in ("<", "*", "{", "["):
+                    path = path[:path.rfind("/") + 1]
+                yield name, no, path.rstrip(".,;:")
 
 
 def test_every_cited_docs_path_exists():

@@ -215,11 +215,8 @@ def main():
                 out.append(a)
             return MethodResult({"rate": np.ones(len(rows))}, ragged={"waiting_times": out})
 
-        synth_method = Method("synth_wt", synth, {"rate": "1/s"}, batch_size=1, description="bench")
-        if hasattr(_methods, "METHODS"):  # the explicit table of methods/table.py
-            _methods.METHODS["synth_wt"] = lambda: synth_method
-        else:  # the registry of the older methods.py
-            _methods.register(synth_method)
+        synth_wt = Method("synth_wt", synth, {"rate": "1/s"}, batch_size=1, description="bench")
+        _methods.METHODS["synth_wt"] = lambda: synth_wt
         scfg = parse_config(CONFIG.replace("[kramers, mfpt]", "[synth_wt]")
                             .replace("{start: 0.1, stop: 0.95, num: 40}", "[0.3, 0.6]")
                             .replace("{start: 2, stop: 20, num: 50}", "[3, 6]"))

@@ -154,8 +154,9 @@ def test_every_cited_docs_path_exists():
 
 # --- (b) every relative Markdown link resolves, anchors included ----------------------
 
-def test_every_relative_markdown_link_resolves():
-    files = _require_files()
+def broken_links(files) -> list[str]:
+    """Every relative link of the Markdown files among `files` ((path, text) pairs) whose
+    target does not exist, leaves the repository, or names an anchor its file lacks."""
     problems = []
     anchor_cache: dict[Path, set[str]] = {}
     for name, text in files:
@@ -181,10 +182,29 @@ def test_every_relative_markdown_link_resolves():
                     problems.append(f"{where}: anchor into a non-Markdown file")
                     continue
                 if dest not in anchor_cache:
-                    anchor_cache[dest] = anchors_of(dest.read_text(encoding="utf-8"))
+                    text_of = dict(files).get(dest.relative_to(ROOT).as_posix())
+                    anchor_cache[dest] = anchors_of(text_of if text_of is not None
+                                                    else dest.read_text(encoding="utf-8"))
                 if anchor not in anchor_cache[dest]:
                     problems.append(f"{where}: no heading with anchor #{anchor} in "
                                     f"{dest.relative_to(ROOT).as_posix()}")
+    return problems
+
+
+def test_link_checker_catches_broken_links():
+    page = ("[ok](docs/physics.md#fibrils) [gone](docs/nope.md) [bad anchor](docs/physics.md#no-such)\n"
+            "[self](#here) [self bad](#there) [out](../../x.md) `[code](nope.md)` [web](https://example.org)\n"
+            "## Here\n")
+    problems = broken_links([("README.md", page)])
+    assert len(problems) == 4, problems
+    assert any("nope.md does not exist" in p for p in problems)
+    assert any("#no-such" in p for p in problems)
+    assert any("#there" in p for p in problems)
+    assert any("outside the repository" in p for p in problems)
+
+
+def test_every_relative_markdown_link_resolves():
+    problems = broken_links(_require_files())
     assert not problems, "broken Markdown links:\n" + "\n".join(problems)
 
 

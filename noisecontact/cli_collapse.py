@@ -4,13 +4,11 @@ Bad input raises InputError (one line, exit 2) before anything is written.
 """
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import math
 from pathlib import Path
 
 import click
-import numpy as np
 
 from .errors import InputError
 
@@ -142,46 +140,6 @@ def format_compare(rows) -> str:
     return "\n".join(out)
 
 
-def save_fit(path, fr, method) -> str:
-    """Write the fit under /collapse/<variant>/<method> (input data untouched)."""
-    from . import __version__
-    from .store import open_results_file
-
-    try:
-        h5 = open_results_file(path, "a")
-    except OSError as exc:  # pragma: no cover - permission problems
-        raise InputError(f"{path}: cannot open for writing: {exc}") from None
-    key = f"collapse/{fr.spec.label}/{method}"
-    try:
-        if key in h5:
-            del h5[key]
-        g = h5.require_group(key)
-        d = fr.to_dict()
-        g.attrs["json"] = json.dumps(d, allow_nan=False)
-        g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-        g.attrs["noisecontact_version"] = __version__
-        g.attrs["model"] = fr.spec.model
-        g.attrs["prefactor"] = fr.spec.prefactor
-        g.attrs["divide_by_load"] = fr.spec.divide_by_load
-        for name, p in d["parameters"].items():
-            if p is None:
-                continue
-            g.attrs[name] = np.nan if p["value"] is None else p["value"]
-            g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
-            g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
-                                              np.nan if p["ci_high"] is None else p["ci_high"]])
-            g.attrs[f"{name}_fixed"] = p["fixed"]
-        for k in ("rms", "aic", "bic", "n_points"):
-            g.attrs[k] = np.nan if d[k] is None else d[k]
-        if d["ln_nu0_per_load"]:
-            g.create_dataset("ln_nu0_per_load", data=np.array([[p["load"], p["value"], p["stderr"] or np.nan]
-                                                               for p in d["ln_nu0_per_load"]]))
-        h5.flush()
-    finally:
-        h5.close()
-    return "/" + key
-
-
 def _choice(option, value, allowed):
     if value not in allowed:
         raise InputError(f"{option} {value!r} is not one of {', '.join(allowed)}")
@@ -190,9 +148,9 @@ def _choice(option, value, allowed):
 def _check_png_arg(path):
     if path is None:
         return None
-    from .plotting import _check_png
+    from .plotting import check_png_path
 
-    return _check_png(path)
+    return check_png_path(path)
 
 
 @click.command()
@@ -232,10 +190,8 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
              profile_points, unweighted, load_range, inv_k_range, as_json, plot_path, save, load_col, noise_col,
              noise_kind, rate_col, stderr_col):
     """Fit the collapse law to a table of rates (HDF5 results or CSV) with error bars."""
-    from .collapse import data as cdata
-    from .collapse.fit import compare as run_compare
-    from .collapse.fit import fit, standard_variants
-    from .collapse.models import ModelSpec
+    from .collapse import ModelSpec, compare_to_dict, fit, load_table, save_fit, standard_variants
+    from .collapse import compare as run_compare
 
     if bootstrap < 0:
         raise InputError(f"--bootstrap {bootstrap}: must be >= 0")
@@ -244,7 +200,7 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
     if noise_kind is not None:
         _choice("--noise-kind", noise_kind, ("K", "inv_K"))
     plot_path = _check_png_arg(plot_path)
-    table = cdata.load_table(input_path, method=method, unweighted=unweighted, load_col=load_col,
+    table = load_table(input_path, method=method, unweighted=unweighted, load_col=load_col,
                              noise_col=noise_col, noise_kind=noise_kind, rate_col=rate_col, stderr_col=stderr_col)
     if save and table.kind != "hdf5":
         raise InputError("--save writes into an HDF5 results file; the input is a CSV table")
@@ -267,11 +223,7 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
             raise InputError(f"no variant could be fitted: {rows[0]['error']}")
         best = ok[0]["fit"]
         if as_json:
-            click.echo(json.dumps({"compare": [
-                {"rank": r.get("rank"), "variant": r["spec"].label, "fixed": {k: float(v) for k, v in r["spec"].fixed.items()},
-                 "fit": None if r["fit"] is None else r["fit"].to_dict(), "error": r["error"],
-                 "delta_aic": r.get("delta_aic"), "delta_bic": r.get("delta_bic"),
-                 "akaike_weight": r.get("akaike_weight")} for r in rows]}, allow_nan=False))
+            click.echo(json.dumps(compare_to_dict(rows), allow_nan=False))
         else:
             click.echo(format_compare(rows))
         fits = [r["fit"] for r in ok]
@@ -324,9 +276,9 @@ def plot(results_path, out_dir, methods):
 def landscape(config_path, out_path, loads):
     """Plot U(a) at several loads (fig. 1b) for the contact of CONFIG."""
     from .config import load_config
-    from .plotting import _check_png, plot_landscape
+    from .plotting import check_png_path, plot_landscape
 
-    out = _check_png(out_path or f"{Path(config_path).stem}_landscape.png")
+    out = check_png_path(out_path or f"{Path(config_path).stem}_landscape.png")
     s = None
     if loads is not None:
         try:

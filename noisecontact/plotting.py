@@ -22,7 +22,8 @@ import numpy as np  # noqa: E402
 from .errors import InputError  # noqa: E402
 
 
-def _check_png(path) -> Path:
+def check_png_path(path) -> Path:
+    """The path as a Path if a PNG can be written there; InputError naming what is wrong otherwise."""
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise InputError(f"{path}: plots are written as PNG; give a file name ending in .png")
@@ -46,15 +47,16 @@ def _save(fig, path):
 
 def plot_fit(fr, table, path, title: str | None = None) -> Path:
     """Arrhenius plot + collapse + residuals (+ profiles) of one collapse fit."""
-    from .collapse.fit import prepare, model_values
+    from .collapse.models import abscissa
+    from .collapse.problem import model_values, prepare_problem
 
-    path = _check_png(path)
-    prob = prepare(table, fr.spec)
+    path = check_png_path(path)
+    prob = prepare_problem(table, fr.spec)
     v = fr.values
     L = np.atleast_1d(v["ln_nu0"])
     pred = model_values(prob, v, L)
     Lp = L[prob.group] if prob.per_load else np.full(prob.y.size, L[0])
-    X = (v["sigma1"] + prob.inv_K) * (1.0 - prob.P / v["Pc"]) ** v["n"]
+    X = abscissa(prob.P, prob.inv_K, v["n"], v["Pc"], v["sigma1"])
     has_prof = bool(fr.profiles)
     ncol = 3 if has_prof else 2
     fig = plt.figure(figsize=(5.0 * ncol, 5.6), layout="constrained")
@@ -118,7 +120,7 @@ def plot_fit(fr, table, path, title: str | None = None) -> Path:
 
 def plot_methods(results, path, methods=None) -> Path:
     """Arrhenius plots of every method side by side (+ ln ratios to a reference)."""
-    path = _check_png(path)
+    path = check_png_path(path)
     methods = list(methods or results.methods)
     if not methods:
         raise InputError(f"{results.path}: no methods to plot")
@@ -172,7 +174,7 @@ def plot_methods(results, path, methods=None) -> Path:
 
 def plot_landscape(setup, path, reduced_loads=None) -> Path:
     """U(a) at several loads (fig. 1b) from `setup.landscape.energy(a, P)`."""
-    path = _check_png(path)
+    path = check_png_path(path)
     ls = setup.landscape
     s_all = np.asarray(reduced_loads if reduced_loads is not None else (0.0, 0.2, 0.4, 0.6, 0.8, 1.0), dtype=float)
     if np.any((s_all < 0) | (s_all > 1)):

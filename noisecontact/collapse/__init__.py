@@ -1,6 +1,18 @@
-"""Collapse fits of rate tables: the laws (models), tables (data) and fitting (fit)."""
-from .data import RateTable, load_table
-from .fit import FitResult, compare, fit, standard_variants
-from .models import MODELS, ModelSpec
+"""Collapse fits of rate tables.
 
-__all__ = ["RateTable", "load_table", "FitResult", "fit", "compare", "standard_variants", "ModelSpec", "MODELS"]
+The laws (`models`), the tables (`data`), and the fit by job: `problem` (points,
+weights, coordinates), `start` (staged start), `solve` (global least squares),
+`uncertainty` (covariance, bootstrap, profiles), `result` (FitResult and its JSON),
+`fitting` (`fit`, which runs them), `compare` (variants ranked by AIC) and `saved`
+(fits stored in a results file).
+"""
+from .compare import compare, compare_to_dict, standard_variants
+from .data import RateTable, load_table
+from .fitting import fit
+from .models import MODELS, ModelSpec
+from .problem import CollapseProblem, prepare_problem
+from .result import FitResult
+from .saved import read_saved_fit, save_fit, saved_fits
+
+__all__ = ["RateTable", "load_table", "FitResult", "fit", "compare", "compare_to_dict", "standard_variants",
+           "ModelSpec", "MODELS", "CollapseProblem", "prepare_problem", "save_fit", "saved_fits", "read_saved_fit"]

@@ -1,0 +1,87 @@
+"""Collapse fits saved into a results file: /collapse/<variant>/<method>.
+
+`save_fit` (what `collapse --save` does) writes the fit's JSON (`FitResult.to_dict`) as
+the group's `json` attribute, and the headline numbers as attributes (value, stderr,
+95% interval and fixed flag of each parameter; rms, aic, bic, n_points); the input data
+are untouched.  `saved_fits` gives the one-line summaries `noisecontact info` prints;
+`read_saved_fit` gives the stored JSON back.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+
+import h5py
+import numpy as np
+
+from ..errors import InputError
+
+
+def save_fit(path, fit, method) -> str:
+    """Write `fit` under /collapse/<variant>/<method> (replacing an earlier fit there); returns the key."""
+    from .. import __version__
+    from ..store import open_results_file
+
+    try:
+        h5 = open_results_file(path, "a")
+    except OSError as exc:  # pragma: no cover - permission problems
+        raise InputError(f"{path}: cannot open for writing: {exc}") from None
+    key = f"collapse/{fit.spec.label}/{method}"
+    try:
+        if key in h5:
+            del h5[key]
+        g = h5.require_group(key)
+        d = fit.to_dict()
+        g.attrs["json"] = json.dumps(d, allow_nan=False)
+        g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        g.attrs["noisecontact_version"] = __version__
+        g.attrs["model"] = fit.spec.model
+        g.attrs["prefactor"] = fit.spec.prefactor
+        g.attrs["divide_by_load"] = fit.spec.divide_by_load
+        for name, p in d["parameters"].items():
+            if p is None:
+                continue
+            g.attrs[name] = np.nan if p["value"] is None else p["value"]
+            g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
+            g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
+                                              np.nan if p["ci_high"] is None else p["ci_high"]])
+            g.attrs[f"{name}_fixed"] = p["fixed"]
+        for k in ("rms", "aic", "bic", "n_points"):
+            g.attrs[k] = np.nan if d[k] is None else d[k]
+        if d["ln_nu0_per_load"]:
+            g.create_dataset("ln_nu0_per_load", data=np.array([[p["load"], p["value"], p["stderr"] or np.nan]
+                                                               for p in d["ln_nu0_per_load"]]))
+        h5.flush()
+    finally:
+        h5.close()
+    return "/" + key
+
+
+def saved_fits(path) -> list[str]:
+    """One line per fit saved with `collapse --save` (/collapse/<variant>/<method>), sorted."""
+    lines = []
+    with h5py.File(path, "r") as h5:
+        group = h5.get("collapse")
+        if group is None:
+            return lines
+        for model in sorted(group):
+            for method in sorted(group[model]):
+                a = group[model][method].attrs
+                n = a.get("n")
+                n_text = f"n = {float(n):.4g}" if n is not None else ""
+                if n is not None and not bool(a.get("n_fixed", False)):
+                    n_text += f" +- {float(a.get('n_stderr', float('nan'))):.2g}"
+                lines.append(f"fit       /collapse/{model}/{method}: {n_text}, prefactor {a.get('prefactor', '?')}, "
+                             f"rms {float(a.get('rms', float('nan'))):.3g}, {int(a.get('n_points', 0))} points")
+    return lines
+
+
+def read_saved_fit(path, variant: str, method: str) -> dict:
+    """The JSON of the fit saved under /collapse/<variant>/<method> (as `FitResult.to_dict` gave it)."""
+    key = f"collapse/{variant}/{method}"
+    with h5py.File(path, "r") as h5:
+        if key not in h5:
+            saved = [ln.split(":")[0].split()[-1] for ln in saved_fits(path)]
+            raise InputError(f"{path}: no saved fit /{key}; saved: {', '.join(saved) or 'none'} "
+                             "(write one with `noisecontact collapse ... --save`)")
+        return json.loads(h5[key].attrs["json"])

@@ -144,7 +144,7 @@ def test_profiles_and_correlation():
     np.testing.assert_allclose(np.diag(M), 1.0)
     np.testing.assert_allclose(M, M.T)
     i, j = names.index("n"), names.index("Pc")
-    assert abs(M[i, j]) > 0.5  # n and Pc are strongly correlated (NOTES.md)
+    assert abs(M[i, j]) > 0.5  # n and Pc are strongly correlated (docs/physics.md, "Collapse fits")
     for name in ("n", "Pc"):
         p = d["profiles"][name]
         assert min(p["delta_chi2"]) == pytest.approx(0.0, abs=1e-6)

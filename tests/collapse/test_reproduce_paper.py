@@ -3,9 +3,14 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import re
 from pathlib import Path
 
+import matplotlib
+import matplotlib.image
+import numpy as np
 import pytest
+from scipy import optimize, stats
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "reproduce_paper.py"
 
@@ -18,7 +23,35 @@ def rp():
     return mod
 
 
-def test_fig2_rows_and_pngs(rp, tmp_path, capsys):
+def _reference_barrier_fit(table, Pc):
+    """The row's procedure redone independently: ln nu = L - B (1 - P/Pc)^n / K on the same
+    points, unweighted, fitted by scipy's Levenberg-Marquardt (curve_fit) from a plain start,
+    not by noisecontact.collapse (its staged start, bounded coordinates, trust-region solver).
+    Returns n, its standard error (s^2 (J^T J)^-1, as curve_fit scales it) and N - 3."""
+    def law(X, L, B, n):
+        P, inv_K = X
+        return L - B * (1.0 - P / Pc) ** n * inv_K
+
+    p, cov = optimize.curve_fit(law, (table.load, table.inv_K), table.log_rate, p0=(10.0, 1.0, 1.5),
+                                method="lm", xtol=1e-14, ftol=1e-14, maxfev=20000)
+    return p[2], float(np.sqrt(cov[2, 2])), len(table) - 3
+
+
+def _check_png(path, size_in, n_panels, n_loads):
+    """The PNG has the figure's pixel size (dpi 120), ink in each of its n_panels columns, and
+    the one-colour-per-load markers (viridis at linspace(0, 0.9, n_loads), as plotting draws them)."""
+    img = matplotlib.image.imread(path)[..., :3]
+    assert img.shape[:2] == (round(size_in[1] * 120), round(size_in[0] * 120)), path.name
+    ink = np.any(img < 0.9, axis=2)
+    for strip in np.array_split(ink, n_panels, axis=1):
+        assert strip.mean() > 0.005, f"{path.name}: an empty panel"
+    cmap = matplotlib.colormaps["viridis"]
+    for c in np.linspace(0.0, 0.9, n_loads):
+        d = np.abs(img - np.asarray(cmap(c)[:3])).max(axis=2)
+        assert np.count_nonzero(d < 0.02) > 20, f"{path.name}: no markers of load colour {c:.2f}"
+
+
+def test_fig2_rows_and_pngs(rp, tmp_path, capsys, fig2_results):
     rc = rp.main(["--only", "fig2_sphere", "constants", "--bootstrap", "0", "--out", str(tmp_path), "--json"])
     assert rc == 0
     rows = json.loads(capsys.readouterr().out)
@@ -26,15 +59,31 @@ def test_fig2_rows_and_pngs(rp, tmp_path, capsys):
         assert set(r) == {"figure", "quantity", "paper", "ours", "procedure", "ranges"}
     by_q = {r["quantity"]: r for r in rows}
     assert by_q["n, kramers (eq. 6)"]["paper"] == "1.45"
-    n = float(by_q["n, kramers (eq. 6)"]["ours"].split()[0])
-    assert 1.2 < n < 1.6  # a collapse exponent near the paper's, whatever the procedure
+    # ours = "n +- se [lo, hi]" (Wald with --bootstrap 0), printed as .4f +- .2g [.4f, .4f]
+    m = re.fullmatch(r"(\S+) \+- (\S+) \[(\S+), (\S+)\]", by_q["n, kramers (eq. 6)"]["ours"])
+    n, se, lo, hi = map(float, m.groups())
+    from noisecontact.collapse import load_table
+
+    path, cfg = fig2_results  # the same config, so the same rates (runs are deterministic)
+    table = load_table(path, method="kramers")
+    n_ref, se_ref, dof = _reference_barrier_fit(table, abs(cfg.setup.landscape.critical_load))
+    # both optimisers converge to ~1e-9; the row rounds n to 4 decimals (5e-5)
+    assert abs(n - n_ref) < 6e-5, (n, n_ref)
+    # the stderr is printed with 2 significant digits (<= 2% rounding for 0.001 <= se < 0.01)
+    assert se == pytest.approx(se_ref, rel=0.02)
+    q = stats.t.ppf(0.975, dof)
+    assert lo == pytest.approx(n_ref - q * se_ref, abs=6e-5) and hi == pytest.approx(n_ref + q * se_ref, abs=6e-5)
     # the barrier alone tends to Garg's 3/2 near Pc: exact to the local-slope error (~1e-3)
     assert float(by_q["n of the barrier as P -> Pc"]["ours"]) == pytest.approx(1.5, abs=2e-3)
     assert by_q["U_b coefficient (6 pi)^(5/3) / 10"]["ours"] == "13.3506"
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert "fig2_sphere_collapse_kramers_shared.png" in pngs and len(pngs) == 4
-    for p in tmp_path.glob("*.png"):
-        assert p.stat().st_size > 20_000
+    n_loads = np.unique(table.load).size
+    for name in ("collapse_kramers_shared", "collapse_kramers_perload", "collapse_mfpt_shared"):
+        # collapse | Arrhenius | profiles (Pc held fixed: n's sensitivity to it), 5 x 5.6 in each
+        _check_png(tmp_path / f"fig2_sphere_{name}.png", (15.0, 5.6), 3, n_loads)
+    # kramers | mfpt side by side, ln ratios below: 4.6 x 4.2 in per panel
+    _check_png(tmp_path / "fig2_sphere_arrhenius_methods.png", (9.2, 8.4), 2, n_loads)
 
 
 def test_extension_hook(rp, tmp_path):

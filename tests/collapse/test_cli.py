@@ -46,13 +46,15 @@ def kramers_csv(fig2_results, tmp_path):
     return path, abs(res.constants["Pc"])
 
 
-def png_ok(path):
+def png_ok(path, size_in):
+    """A written figure of size_in (width, height) inches at plotting's 120 dpi, not a blank canvas."""
     import matplotlib.image as mpimg
 
     path = Path(path)
     assert path.exists() and path.stat().st_size > 20_000, path
     img = mpimg.imread(path)
     assert img.shape[0] > 300 and img.shape[1] > 400
+    assert img.shape[:2] == (round(120 * size_in[1]), round(120 * size_in[0])), (path.name, img.shape)
     # non-trivial: many distinct colours and real contrast, not a blank canvas
     flat = img[..., :3].reshape(-1, 3)
     assert np.unique(np.round(flat, 2), axis=0).shape[0] > 50
@@ -136,7 +138,7 @@ def test_save_writes_only_collapse_group(capsys, fig2_copy, tmp_path):
         assert g.attrs["n"] == d["parameters"]["n"]["value"]
         assert set(h5.keys()) == {"grid", "results", "collapse"}
     assert fig2_copy.stat().st_size - size0 < 200_000  # small
-    png_ok(png)
+    png_ok(png, (15.0, 5.6))  # collapse | Arrhenius | profiles
     # saving again replaces, does not accumulate
     rc, *_ = run(capsys, "collapse", fig2_copy, "--method", "kramers", "--bootstrap", "0", "--save")
     assert rc == 0
@@ -149,14 +151,14 @@ def test_plot_and_landscape_pngs(capsys, fig2_results, tmp_path):
 
     rc, out, err = run(capsys, "plot", fig2_results[0], "--out", tmp_path / "plots")
     assert rc == 0, err
-    png_ok(tmp_path / "plots" / "fig2_arrhenius.png")
+    png_ok(tmp_path / "plots" / "fig2_arrhenius.png", (9.2, 8.4))  # kramers | mfpt, ratios below
     assert matplotlib.get_backend().lower() == "agg"
     cfgdir = Path(__file__).resolve().parents[2] / "configs"
     for name in ("fig2_kramers_sphere", "flat_punch", "cone"):
         out_png = tmp_path / f"{name}.png"
         rc, out, err = run(capsys, "landscape", cfgdir / f"{name}.yaml", "--out", out_png)
         assert rc == 0, err
-        png_ok(out_png)
+        png_ok(out_png, (6.4, 4.6))
 
 
 def test_csv_weighted_with_stderr_and_column_mapping(capsys, tmp_path):

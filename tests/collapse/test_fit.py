@@ -94,6 +94,7 @@ def _coverage(model, draws, bootstrap, fixed, seed):
     return {k: v / draws for k, v in hits.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["barrier", "shifted"])
 def test_wald_coverage_nominal(model):
     """Covariance-based 95% intervals cover the truth at the nominal rate.
@@ -105,6 +106,7 @@ def test_wald_coverage_nominal(model):
         assert 0.90 <= c <= 0.99, (k, c, cov)
 
 
+@pytest.mark.slow
 def test_bootstrap_coverage_nominal():
     """Bootstrap percentile intervals (80 resamples each) over 100 data sets: binomial sd
     2.2%; with 80 resamples the endpoints are noisy, which costs ~1-2% coverage, so the
@@ -114,6 +116,7 @@ def test_bootstrap_coverage_nominal():
         assert 0.85 <= c <= 0.99, (k, c, cov)
 
 
+@pytest.mark.slow
 def test_bootstrap_matches_wald_on_near_linear_problem():
     rng = np.random.default_rng(3)
     t = synthetic("barrier", noise=0.02, rng=rng)

@@ -51,6 +51,7 @@ def _check_png(path, size_in, n_panels, n_loads):
         assert np.count_nonzero(d < 0.02) > 20, f"{path.name}: no markers of load colour {c:.2f}"
 
 
+@pytest.mark.slow  # end-to-end: sweeps, five fits with profiles, four figures
 def test_fig2_rows_and_pngs(rp, tmp_path, capsys, fig2_results):
     rc = rp.main(["--only", "fig2_sphere", "constants", "--bootstrap", "0", "--out", str(tmp_path), "--json"])
     assert rc == 0

@@ -192,11 +192,12 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
     """Fit the collapse law to a table of rates (HDF5 results or CSV) with error bars."""
     from .collapse import ModelSpec, compare_to_dict, fit, load_table, save_fit, standard_variants
     from .collapse import compare as run_compare
+    from .collapse.models import COLLAPSE_MODELS, PREFACTORS
 
     if bootstrap < 0:
         raise InputError(f"--bootstrap {bootstrap}: must be >= 0")
-    _choice("--model", model, ("barrier", "shifted"))
-    _choice("--prefactor", prefactor, ("shared", "per-load"))
+    _choice("--model", model, COLLAPSE_MODELS)
+    _choice("--prefactor", prefactor, PREFACTORS)
     if noise_kind is not None:
         _choice("--noise-kind", noise_kind, ("K", "inv_K"))
     plot_path = _check_png_arg(plot_path)

@@ -9,10 +9,10 @@ weights, coordinates), `start` (staged start), `solve` (global least squares),
 from .compare import compare, compare_to_dict, standard_variants
 from .data import RateTable, load_table
 from .fitting import fit
-from .models import MODELS, ModelSpec
+from .models import COLLAPSE_MODELS, ModelSpec
 from .problem import CollapseProblem, prepare_problem
 from .result import FitResult
 from .saved import read_saved_fit, save_fit, saved_fits
 
-__all__ = ["RateTable", "load_table", "FitResult", "fit", "compare", "compare_to_dict", "standard_variants",
-           "ModelSpec", "MODELS", "CollapseProblem", "prepare_problem", "save_fit", "saved_fits", "read_saved_fit"]
+__all__ = ["RateTable", "load_table", "ModelSpec", "COLLAPSE_MODELS", "CollapseProblem", "prepare_problem", "fit",
+           "FitResult", "compare", "compare_to_dict", "standard_variants", "save_fit", "saved_fits", "read_saved_fit"]

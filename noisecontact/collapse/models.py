@@ -25,11 +25,11 @@ import numpy as np
 
 from ..errors import InputError
 
-MODELS = ("barrier", "shifted")
+COLLAPSE_MODELS = ("barrier", "shifted")
 PREFACTORS = ("shared", "per-load")
 #: every physical parameter (ln_nu0 stands for the shared one or the per-load ones)
 PARAMETERS = ("n", "sigma1", "Pc", "B", "ln_nu0")
-UNITS = {"n": "1", "sigma1": "s^3/m^2", "Pc": "N", "B": "m^2/s^3", "ln_nu0": "ln(rate units)"}
+PARAMETER_UNITS = {"n": "1", "sigma1": "s^3/m^2", "Pc": "N", "B": "m^2/s^3", "ln_nu0": "ln(rate units)"}
 
 EQUATIONS = {
     "barrier": "ln nu = ln nu0 - B (1 - P/Pc)^n / K   (eq. 7)",
@@ -51,8 +51,8 @@ class ModelSpec:
     fixed: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.model not in MODELS:
-            raise InputError(f"model {self.model!r} is not one of {', '.join(MODELS)}")
+        if self.model not in COLLAPSE_MODELS:
+            raise InputError(f"model {self.model!r} is not one of {', '.join(COLLAPSE_MODELS)}")
         if self.prefactor not in PREFACTORS:
             raise InputError(f"--prefactor {self.prefactor!r} is not one of {', '.join(PREFACTORS)}")
         for k in self.fixed:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .models import UNITS, ModelSpec
+from .models import PARAMETER_UNITS, ModelSpec
 
 
 @dataclass
@@ -67,7 +67,7 @@ class FitResult:
     def _param(self, name, value, se, lo, hi, fixed, sign=1.0):
         if sign < 0:
             value, lo, hi = -value, (None if hi is None else -hi), (None if lo is None else -lo)
-        unit = UNITS[name.split("[")[0]]
+        unit = PARAMETER_UNITS[name.split("[")[0]]
         if name.startswith("ln_nu0"):
             unit = f"ln({self.data.get('rate_units', 'rate units')})"
         return {"value": finite_or_none(value), "stderr": finite_or_none(se), "ci_low": finite_or_none(lo),

@@ -81,7 +81,8 @@ def read_saved_fit(path, variant: str, method: str) -> dict:
     key = f"collapse/{variant}/{method}"
     with h5py.File(path, "r") as h5:
         if key not in h5:
-            saved = [ln.split(":")[0].split()[-1] for ln in saved_fits(path)]
+            group = h5.get("collapse", {})
+            saved = [f"/collapse/{v}/{m}" for v in sorted(group) for m in sorted(group[v])]
             raise InputError(f"{path}: no saved fit /{key}; saved: {', '.join(saved) or 'none'} "
                              "(write one with `noisecontact collapse ... --save`)")
         return json.loads(h5[key].attrs["json"])

@@ -94,6 +94,7 @@ def _coverage(model, draws, bootstrap, fixed, seed):
     return {k: v / draws for k, v in hits.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["barrier", "shifted"])
 def test_wald_coverage_nominal(model):
     """Covariance-based 95% intervals cover the truth at the nominal rate.
@@ -105,6 +106,7 @@ def test_wald_coverage_nominal(model):
         assert 0.90 <= c <= 0.99, (k, c, cov)
 
 
+@pytest.mark.slow
 def test_bootstrap_coverage_nominal():
     """Bootstrap percentile intervals (80 resamples each) over 100 data sets: binomial sd
     2.2%; with 80 resamples the endpoints are noisy, which costs ~1-2% coverage, so the
@@ -114,6 +116,7 @@ def test_bootstrap_coverage_nominal():
         assert 0.85 <= c <= 0.99, (k, c, cov)
 
 
+@pytest.mark.slow
 def test_bootstrap_matches_wald_on_near_linear_problem():
     rng = np.random.default_rng(3)
     t = synthetic("barrier", noise=0.02, rng=rng)
@@ -144,7 +147,7 @@ def test_profiles_and_correlation():
     np.testing.assert_allclose(np.diag(M), 1.0)
     np.testing.assert_allclose(M, M.T)
     i, j = names.index("n"), names.index("Pc")
-    assert abs(M[i, j]) > 0.5  # n and Pc are strongly correlated (NOTES.md)
+    assert abs(M[i, j]) > 0.5  # n and Pc are strongly correlated (docs/physics.md, "Collapse fits")
     for name in ("n", "Pc"):
         p = d["profiles"][name]
         assert min(p["delta_chi2"]) == pytest.approx(0.0, abs=1e-6)

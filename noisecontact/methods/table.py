@@ -14,22 +14,22 @@ from .base import Method
 
 
 def _kramers() -> Method:
-    from ..rates.kramers import KRAMERS
+    from .kramers import KRAMERS
     return KRAMERS
 
 
 def _kramers_moderate() -> Method:
-    from ..rates.kramers import KRAMERS_MODERATE
+    from .kramers import KRAMERS_MODERATE
     return KRAMERS_MODERATE
 
 
 def _mfpt() -> Method:
-    from ..rates.mfpt import MFPT
+    from .mfpt import MFPT
     return MFPT
 
 
 def _mfpt_contact() -> Method:
-    from ..rates.contact_mfpt import MFPT_CONTACT
+    from .mfpt_contact import MFPT_CONTACT
     return MFPT_CONTACT
 
 
@@ -49,22 +49,22 @@ def _auto() -> Method:
 
 
 def _drift_exact() -> Method:
-    from ..systems.rolling import DRIFT_EXACT
+    from .rolling import DRIFT_EXACT
     return DRIFT_EXACT
 
 
 def _rolling_langevin() -> Method:
-    from ..systems.rolling import ROLLING_LANGEVIN
+    from .rolling import ROLLING_LANGEVIN
     return ROLLING_LANGEVIN
 
 
 def _fibrils_meanfield() -> Method:
-    from ..systems.fibrils import FIBRILS_MEANFIELD
+    from .fibrils import FIBRILS_MEANFIELD
     return FIBRILS_MEANFIELD
 
 
 def _fibril_bundle() -> Method:
-    from ..systems.fibrils import FIBRIL_BUNDLE
+    from .fibrils import FIBRIL_BUNDLE
     return FIBRIL_BUNDLE
 
 

@@ -3,7 +3,7 @@
 Eq. (A4) with the inertial terms dropped reads zeta(a) da/dt = -U'(a) + m gamma(t), with
 friction zeta(a) = m a / c_f (c_f = m E* / (4 pi sigma0^2 T), `langevin.friction_length`,
 paper value 12 ns m) and <gamma gamma'> = K delta.  The noise is multiplicative and read
-in the Stratonovich sense (NOTES.md).  In y = a^2/2 it is additive:
+in the Stratonovich sense (docs/physics.md, "Stratonovich, not Ito").  In y = a^2/2 it is additive:
 
     dy = -(c_f / m) U'(a) dt + c_f sqrt(K) dW.
 
@@ -26,8 +26,6 @@ import math
 import numpy as np
 
 from ..contact.base import reduced_curvature, reduced_force
-from ..methods import COMMON_COLUMNS, Method, MethodResult
-from .common import contact_scales, rate_columns
 from .mfpt import graded_breaks, log_mfpt
 
 
@@ -92,25 +90,3 @@ def contact_overdamped_log_mfpt(landscape, s, beta_c, absorb_at: float, ito: boo
         return -np.log(bb) - 2.0 * np.log(x)
 
     return log_mfpt(log_ps, log_D, segments, n_outer_segments=3)
-
-
-def run_mfpt_contact(config, rows) -> MethodResult:
-
-    setup = config.setup
-    opts = config.section("langevin")
-    _du, _beta, _k1, _k2, columns = contact_scales(setup, rows)
-    beta_c, tau_c = contact_overdamped_scales(setup, opts, rows.K)
-    log_T = contact_overdamped_log_mfpt(setup.landscape, rows.reduced_load, beta_c, setup.absorb_at,
-                                        ito=opts.interpretation == "ito")
-    columns.update(rate_columns(-(log_T + math.log(tau_c))))
-    return MethodResult(columns)
-
-
-def _cost(config, rows):
-    return np.full(len(rows), 2e-4)
-
-
-MFPT_CONTACT = (Method("mfpt_contact", run_mfpt_contact, dict(COMMON_COLUMNS), cost=_cost, batch_size=2048,
-                sections=("langevin",),
-                description="exact MFPT of the overdamped contact model (eq. A4, friction ~ a, "
-                            "Stratonovich; langevin.friction_length, langevin.interpretation)"))

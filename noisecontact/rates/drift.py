@@ -4,7 +4,7 @@ In the strong-friction limit eq. A5 becomes the Smoluchowski equation of a parti
 friction gamma = m / tau_L (the rolling inertia factor 7/5 multiplies only the inertia
 and drops out) in the potential
 
-    V(x) = (U_b / 2) sin(2 pi x / lambda) - F x,     Fc = pi U_b / lambda   (NOTES.md)
+    V(x) = (U_b / 2) sin(2 pi x / lambda) - F x,     Fc = pi U_b / lambda   (docs/physics.md, "Rolling on a tilted periodic potential")
 
 at temperature kT_eff = m K tau_L / 2.  Its stationary drift velocity is the
 Stratonovich formula (Risken ch. 11; Reimann, Phys. Rep. 361 (2002) eq. 2.42):
@@ -41,14 +41,14 @@ import math
 
 import numpy as np
 
-from .mfpt import _S, _T, _W
+from .mfpt import CLENSHAW_CURTIS_WEIGHTS, LOBATTO_NODES, SUFFIX_INTEGRAL_MATRIX
 
 NODES_AUX = 2048  # auxiliary grid on which the panel layout is equidistributed
 MAX_NODES = 1 << 22  # nodes evaluated at once (memory bound of a vectorised block)
 HARD_PANELS = 3e5  # beyond: ValueError (nearly deterministic sliding, kT_eff << U_b)
 
-_SP = _W[None, :] - _S  # (_SP f)_i = int_{-1}^{t_i} f (prefix within a panel)
-_LOG_W = np.log(_W)
+_SP = CLENSHAW_CURTIS_WEIGHTS[None, :] - SUFFIX_INTEGRAL_MATRIX  # (_SP f)_i = int_{-1}^{t_i} f (prefix within a panel)
+_LOG_W = np.log(CLENSHAW_CURTIS_WEIGHTS)
 
 
 def _phi(b, f, x):
@@ -131,7 +131,7 @@ def _log_J_block(b, f, breaks):
     """log J for points sharing a panel count; breaks (n, P + 1)."""
     left, right = breaks[:, :-1], breaks[:, 1:]
     half = 0.5 * (right - left)
-    x = (0.5 * (left + right))[:, :, None] + half[:, :, None] * _T  # (n, P, m)
+    x = (0.5 * (left + right))[:, :, None] + half[:, :, None] * LOBATTO_NODES  # (n, P, m)
     bb, ff = b[:, None, None], f[:, None, None]
     phi = _phi(bb, ff, x)
     g = -phi  # log of the inner integrand e^{-phi}
@@ -140,8 +140,8 @@ def _log_J_block(b, f, breaks):
         c = np.max(g, axis=2, keepdims=True)
         e = np.exp(g - c)
         pre = np.maximum(half[:, :, None] * np.einsum("npj,ij->npi", e, _SP), 0.0)
-        suf = np.maximum(half[:, :, None] * np.einsum("npj,ij->npi", e, _S), 0.0)
-        tot = np.log(half * np.einsum("npj,j->np", e, _W)) + c[:, :, 0]
+        suf = np.maximum(half[:, :, None] * np.einsum("npj,ij->npi", e, SUFFIX_INTEGRAL_MATRIX), 0.0)
+        tot = np.log(half * np.einsum("npj,j->np", e, CLENSHAW_CURTIS_WEIGHTS)) + c[:, :, 0]
         ninf = np.full((n, 1), -np.inf)
         prefix = np.logaddexp.accumulate(tot, axis=1)
         before = np.concatenate([ninf, prefix[:, :-1]], axis=1)
@@ -167,7 +167,7 @@ def log_J(b, f) -> np.ndarray:
     counts = np.array([br.size - 1 for br in layouts])
     for P in np.unique(counts):
         idx = np.flatnonzero(counts == P)
-        per = max(1, MAX_NODES // (P * _T.size))
+        per = max(1, MAX_NODES // (P * LOBATTO_NODES.size))
         for k in range(0, idx.size, per):
             sel = idx[k:k + per]
             breaks = np.stack([layouts[i] for i in sel])

@@ -7,7 +7,7 @@ with reduced load s detaches at the single-contact rate nu(s) (`single_rate`):
     kramers     eq. 2/6 at the per-fibril load (rates.kramers)
     mfpt        1 / exact MFPT of the overdamped a-coordinate model (rates.mfpt)
     paper_eq14  eq. 14 as printed: nu0 exp[-2 U_b (1 - s)^{3/2} / (m K tau_L)],
-                nu0 = W tau_L / m (NOTES.md)
+                nu0 = W tau_L / m (docs/physics.md, "Fibrils")
 
 Mean field (eq. 13, d phi / dt = -phi nu(P / phi)): with s = s0 / phi,
 
@@ -34,11 +34,10 @@ where the bundle waits for its first rupture and then avalanches.
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 
-from ..methods import TaskRows
+from .kramers import kramers_log_rate
 from .mfpt import contact_log_mfpt, graded_breaks
 
 SINGLE_RATES = ("kramers", "mfpt", "paper_eq14")
@@ -58,10 +57,7 @@ def single_log_rate(setup, s, K, kind: str) -> np.ndarray:
     s, K = s.ravel(), K.ravel()
     ls = setup.landscape
     if kind == "kramers":
-        from .kramers import run_kramers
-
-        rows = TaskRows(np.arange(s.size), s * ls.critical_load, s, K)
-        return run_kramers(SimpleNamespace(setup=setup), rows).columns["log_rate"].reshape(shape)
+        return kramers_log_rate(setup, s, K).reshape(shape)
     if kind == "mfpt":
         beta = ls.energy_scale / setup.kT_eff(K)
         log_T = contact_log_mfpt(ls, s, beta, setup.absorb_at)

@@ -19,14 +19,14 @@ import math
 
 import numpy as np
 
-from ..methods import COMMON_COLUMNS, Method, MethodResult
-from .common import contact_scales, rate_columns
+from ..rows import TaskRows
+from .common import contact_scales
 
 #: beyond this omega_b tau_L, eq. 2 errs by more than ~8% against Kramers' full formula
 STRONG_FRICTION_LIMIT = 0.3
 
 
-def _log_tst(setup, rows, du, beta, k2):
+def log_tst_rate(setup, rows, du, beta, k2):
     """log of the transition-state rate nu_TST = sqrt(kT/(2 pi m)) / Z_well * e^{-dU/kT}."""
     ls = setup.landscape
     kT = setup.kT_eff(rows.K)
@@ -39,40 +39,22 @@ def _log_tst(setup, rows, du, beta, k2):
     return 0.5 * np.log(kT / (2 * math.pi * setup.m)) - log_z - beta * du
 
 
-def _regime_warning(columns) -> list[str]:
-    r = columns["damping_ratio"]
-    if np.any(r > STRONG_FRICTION_LIMIT):
-        return [f"kramers: eq. 2 (strong friction) used where omega_b*tau_L > {STRONG_FRICTION_LIMIT} "
-                "(outside its validity; see the damping_ratio column; above 1 its prefactor exceeds "
-                "the transition-state bound). Use kramers_moderate or langevin (underdamped) there."]
-    return []
+def strong_friction_log_rate(setup, rows, du, beta, k2, damping_ratio):
+    """log of eq. 2/6: (omega_b tau_L) * nu_TST; du, beta, k2 and damping_ratio = omega_b
+    tau_L as `rates.common.contact_scales` gives them."""
+    return np.log(damping_ratio) + log_tst_rate(setup, rows, du, beta, k2)
 
 
-def run_kramers(config, rows) -> MethodResult:
-    setup = config.setup
-    du, beta, k1, k2, columns = contact_scales(setup, rows)
-    r = columns["damping_ratio"]
-    # strong-friction rate = (omega_b tau_L) * nu_TST
-    log_rate = np.log(r) + _log_tst(setup, rows, du, beta, k2)
-    columns.update(rate_columns(log_rate))
-    return MethodResult(columns, warnings=_regime_warning(columns))
-
-
-def run_kramers_moderate(config, rows) -> MethodResult:
-    setup = config.setup
-    du, beta, k1, k2, columns = contact_scales(setup, rows)
-    r = columns["damping_ratio"]
+def moderate_friction_log_rate(setup, rows, du, beta, k2, damping_ratio):
+    """log of Kramers' spatial-diffusion rate kappa * nu_TST (see module doc)."""
+    r = damping_ratio
     kappa = r / (np.sqrt(0.25 + r * r) + 0.5)  # = sqrt(1/4 + r^2) - 1/2 over r, cancellation-free
-    columns.update(rate_columns(np.log(kappa) + _log_tst(setup, rows, du, beta, k2)))
-    return MethodResult(columns)
+    return np.log(kappa) + log_tst_rate(setup, rows, du, beta, k2)
 
 
-def _cost(config, rows):
-    return np.full(len(rows), 1e-7)
-
-
-KRAMERS = (Method("kramers", run_kramers, dict(COMMON_COLUMNS), cost=_cost, batch_size=1 << 16,
-                description="Kramers strong-friction rate, eqs. 2/6"))
-KRAMERS_MODERATE = (Method("kramers_moderate", run_kramers_moderate, dict(COMMON_COLUMNS), cost=_cost,
-                batch_size=1 << 16,
-                description="Kramers spatial-diffusion rate (moderate to strong friction)"))
+def kramers_log_rate(setup, s, K) -> np.ndarray:
+    """log of eq. 2/6 (1/s) at reduced loads s and noise K (1-D arrays of one shape)."""
+    ls = setup.landscape
+    rows = TaskRows(np.arange(s.size), s * ls.critical_load, s, K)
+    du, beta, _k1, k2, columns = contact_scales(setup, rows)
+    return strong_friction_log_rate(setup, rows, du, beta, k2, columns["damping_ratio"])

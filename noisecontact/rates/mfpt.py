@@ -19,7 +19,7 @@ endpoint series 1/u1 - u2/(beta u1^3) + (3 u2^2 - u1 u3)/(beta^2 u1^5) - ... (u_
 k-th derivative of u; four terms), exact to terms of relative size 105 (u2/(beta u1^2))^4
 and e^{-100}.
 
-The `mfpt` method applies it to the overdamped a-coordinate dynamics that Kramers'
+The `mfpt` method (methods/mfpt.py) applies it to the overdamped a-coordinate dynamics that Kramers'
 formula assumes (mass m, friction m / tau_L, kT_eff = m K tau_L / 2): p_s = e^{-U/kT},
 D = kT tau_L / m, start at a2 (a_p for the punch), absorbing at absorb_at * a1.
 """
@@ -31,13 +31,12 @@ import numpy as np
 from numpy.polynomial import chebyshev as C
 
 from ..contact.base import reduced_curvature, reduced_energy, reduced_force
-from ..methods import COMMON_COLUMNS, Method, MethodResult
-from .common import contact_scales, rate_columns
 
 NODES = 16  # Chebyshev-Lobatto nodes per panel
 PANELS = 16  # panels per graded segment
 
-_T = -np.cos(np.pi * np.arange(NODES) / (NODES - 1))  # ascending on [-1, 1]
+#: the NODES Chebyshev-Lobatto nodes of a panel, ascending on [-1, 1]
+LOBATTO_NODES = -np.cos(np.pi * np.arange(NODES) / (NODES - 1))
 
 
 def _integration_matrix(t: np.ndarray) -> np.ndarray:
@@ -54,10 +53,12 @@ def _integration_matrix(t: np.ndarray) -> np.ndarray:
     return S @ Vinv
 
 
-_S = _integration_matrix(_T)
-_W = _S[0].copy()  # Clenshaw-Curtis weights on [-1, 1]
+#: (S f)_i = int_{t_i}^{1} f over the nodes t (the running integral to the panel's end)
+SUFFIX_INTEGRAL_MATRIX = _integration_matrix(LOBATTO_NODES)
+#: Clenshaw-Curtis weights on [-1, 1] (int_{-1}^{1} f = w . f)
+CLENSHAW_CURTIS_WEIGHTS = SUFFIX_INTEGRAL_MATRIX[0].copy()
 with np.errstate(divide="ignore"):
-    _LOG_W = np.log(_W)
+    _LOG_W = np.log(CLENSHAW_CURTIS_WEIGHTS)
 
 
 def graded_breaks(lo, hi, h0, toward_hi: bool, panels: int = PANELS) -> np.ndarray:
@@ -98,13 +99,13 @@ def log_mfpt(log_ps, log_D, segments, n_outer_segments: int) -> np.ndarray:
     n_outer_panels = sum(counts[:n_outer_segments])
     left, right = breaks[:, :-1], breaks[:, 1:]
     half = 0.5 * (right - left)  # (n, P)
-    x = (0.5 * (left + right))[:, :, None] + half[:, :, None] * _T  # (n, P, m)
+    x = (0.5 * (left + right))[:, :, None] + half[:, :, None] * LOBATTO_NODES  # (n, P, m)
     n, P, m = x.shape
     g = log_ps(x.reshape(n, -1)).reshape(n, P, m)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
         c = np.max(g, axis=2, keepdims=True)
         e = np.exp(g - c)
-        J = half[:, :, None] * np.einsum("npj,ij->npi", e, _S)  # int from node to panel end
+        J = half[:, :, None] * np.einsum("npj,ij->npi", e, SUFFIX_INTEGRAL_MATRIX)  # int from node to panel end
         J = np.maximum(J, 0.0)
         logJ = np.log(J) + c  # (n, P, m)
         tot = logJ[:, :, 0]  # log of each panel's integral
@@ -260,20 +261,3 @@ def nested_quad_log_mfpt(landscape, s: float, beta: float, absorb_at: float, tol
 
     outer = integrate.quad(inner, absorb_at * x1, x2, points=[x1], epsabs=0, epsrel=tol, limit=200)[0]
     return math.log(beta * outer) + beta * du
-
-
-def run_mfpt(config, rows) -> MethodResult:
-    setup = config.setup
-    du, beta, _k1, _k2, columns = contact_scales(setup, rows)
-    log_T = contact_log_mfpt(setup.landscape, rows.reduced_load, beta, setup.absorb_at)
-    columns.update(rate_columns(-(log_T + math.log(setup.time_scale))))
-    return MethodResult(columns)
-
-
-def _cost(config, rows):
-    return np.full(len(rows), 2e-4)
-
-
-MFPT = (Method("mfpt", run_mfpt, dict(COMMON_COLUMNS), cost=_cost, batch_size=2048,
-                description="exact mean first-passage time of the overdamped a-coordinate "
-                            "diffusion (quadrature), rate = 1/MFPT"))

@@ -12,25 +12,21 @@ Config: the single-contact keys (`contact` of any geometry, `particle`, `absorb_
       max_samples: 200000
       store_times: true       keep the sampled rupture times (/waiting_times/fibril_bundle/<row>)
 
-Methods: `fibrils_meanfield` (eq. 15 quadrature) and `fibril_bundle` (exact event-driven
-sampling, see rates/fibrils.py).  Both give rate = 1 / T and mean_rupture_time.
+Methods (methods/fibrils.py): `fibrils_meanfield` (eq. 15 quadrature) and `fibril_bundle`
+(exact event-driven sampling, see rates/fibrils.py).  Both give rate = 1 / T and mean_rupture_time.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
 
-from .. import streams
 from ..errors import ConfigError
 from ..readers import check_keys, join, read_bool, read_choice, read_float, read_int
+from ..rates.fibrils import SINGLE_RATES, endpoint_exponent
+from ..rows import TaskRows
 from .contact import CONTACT_KEYS, ContactSetup, parse_contact_system
-from ..methods import COMMON_COLUMNS, Method, MethodResult, TaskRows
-from ..rates.common import contact_scales, rate_columns
-from ..rates.fibrils import (SINGLE_RATES, bundle_log_rates, endpoint_exponent, exact_moments,
-                             meanfield_log_time, sample_rupture_times, single_log_rate)
 
 MAX_COUNT = 10_000_000
 
@@ -126,140 +122,3 @@ def parse_fibrils(raw: Mapping, methods) -> FibrilSetup:
                               f"{contact.landscape.geometry} geometry, so eq. 15 diverges at phi = P/Pc; "
                               "use mfpt or paper_eq14 with fibrils_meanfield")
     return setup
-
-
-
-
-
-# ----------------------------------------------------------------------------------
-
-FIBRIL_COLUMNS = dict(COMMON_COLUMNS)
-FIBRIL_COLUMNS.update({
-    "mean_rupture_time": "s",
-    "log_mean_rupture_time": "ln(s)",
-    "single_rate": "1/s",
-    "log_single_rate": "ln(1/s)",
-})
-
-
-def _base_columns(setup: FibrilSetup, rows: TaskRows) -> dict:
-    _du, _beta, _k1, _k2, cols = contact_scales(setup, rows)
-    lr = single_log_rate(setup, rows.reduced_load, rows.K, setup.fibrils.single_rate)
-    with np.errstate(under="ignore", over="ignore"):
-        cols.update(single_rate=np.exp(lr), log_single_rate=lr)
-    return cols
-
-
-def run_meanfield(config, rows) -> MethodResult:
-    st: FibrilSetup = config.setup
-    cols = _base_columns(st, rows)
-    log_T = meanfield_log_time(st, rows.reduced_load, rows.K, st.fibrils.single_rate)
-    cols.update(rate_columns(-log_T))
-    with np.errstate(over="ignore"):
-        cols.update(mean_rupture_time=np.exp(log_T), log_mean_rupture_time=log_T)
-    return MethodResult(cols)
-
-
-FIBRILS_MEANFIELD = (Method("fibrils_meanfield", run_meanfield, FIBRIL_COLUMNS, systems=("fibrils",),
-                batch_size=256, cost=lambda c, r: np.full(len(r), 5e-3),
-                description="mean-field rupture time of the fibril bundle, eq. 15 (quadrature), "
-                            "rate = 1/T"))
-
-
-BUNDLE_COLUMNS = dict(FIBRIL_COLUMNS)
-BUNDLE_COLUMNS.update({
-    "rupture_time_stderr": "s",
-    "rupture_time_cv": "1",
-    "exact_mean_rupture_time": "s",
-    "exact_rupture_time_cv": "1",
-    "meanfield_rupture_time": "s",
-    "n_samples": "1",
-    "count": "1",
-    "avalanche_size": "1",
-    "converged": "1",
-})
-
-_TAG = streams.FIBRIL_BUNDLE
-WAITING_DTYPE = np.dtype([("time", "<f8"), ("censored", "?")])
-
-
-def run_bundle(config, rows) -> MethodResult:
-    st: FibrilSetup = config.setup
-    o = st.fibrils
-    N = o.count
-    cols = _base_columns(st, rows)
-    n = len(rows)
-    keys = ("mean", "stderr", "cv", "exact_mean", "exact_cv", "n", "k_a", "conv")
-    acc = {k: np.zeros(n) for k in keys}
-    log_mean = np.zeros(n)
-    ragged = []
-    warnings = []
-    for j in range(n):
-        s0, K = float(rows.reduced_load[j]), float(rows.K[j])
-        k, log_lam, k_a = bundle_log_rates(st, s0, K, N, o.single_rate)
-        lm, lv = exact_moments(log_lam)
-        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([_TAG, int(rows.index[j]),
-                                                                         int(config.seed)])))
-        parts, M = [], 0.0
-        count = o.samples
-        total = 0
-        while True:
-            t, M = sample_rupture_times(log_lam, count, rng)
-            parts.append(t)
-            total += count
-            allt = np.concatenate(parts)
-            mean = float(np.mean(allt))
-            sd = float(np.std(allt, ddof=1))
-            rel = sd / math.sqrt(total) / mean if mean > 0 else 0.0
-            if rel <= o.target_rel_error or total >= o.max_samples:
-                break
-            need = int(math.ceil(total * ((rel / o.target_rel_error) ** 2 * 1.1 - 1.0)))
-            count = int(min(max(need, o.samples), o.max_samples - total))
-        scale = math.exp(M) if M < 700 else math.inf
-        acc["mean"][j] = mean * scale
-        acc["stderr"][j] = sd / math.sqrt(total) * scale
-        acc["cv"][j] = sd / mean if mean > 0 else 0.0
-        acc["exact_mean"][j] = math.exp(lm) if lm < 700 else math.inf
-        acc["exact_cv"][j] = math.exp(0.5 * lv - lm) if np.isfinite(lm) else 0.0
-        acc["n"][j] = total
-        acc["k_a"][j] = k_a
-        acc["conv"][j] = rel <= o.target_rel_error
-        log_mean[j] = (math.log(mean) + M) if mean > 0 else -np.inf
-        if o.store_times:
-            rec = np.zeros(total, dtype=WAITING_DTYPE)
-            rec["time"] = allt * scale
-            ragged.append(rec)
-        else:
-            ragged.append(None)
-        if not acc["conv"][j]:
-            warnings.append("fibril_bundle: max_samples reached before target_rel_error at some rows")
-    log_T_mf = meanfield_log_time(st, rows.reduced_load, rows.K, o.single_rate)
-    rel_err = np.where(acc["mean"] > 0, acc["stderr"] / np.where(acc["mean"] > 0, acc["mean"], 1), 0)
-    rc = rate_columns(-log_mean)
-    rc["rate_stderr"] = rc["rate"] * rel_err  # delta method: sd(1/T) = sd(T) / T^2
-    cols.update(rc)
-    with np.errstate(over="ignore"):
-        cols.update({
-            "mean_rupture_time": acc["mean"], "log_mean_rupture_time": log_mean,
-            "rupture_time_stderr": acc["stderr"], "rupture_time_cv": acc["cv"],
-            "exact_mean_rupture_time": acc["exact_mean"], "exact_rupture_time_cv": acc["exact_cv"],
-            "meanfield_rupture_time": np.exp(log_T_mf), "n_samples": acc["n"].astype(np.int64),
-            "count": np.full(n, N, dtype=np.int64), "avalanche_size": acc["k_a"].astype(np.int64),
-            "converged": acc["conv"].astype(np.uint8),
-        })
-    return MethodResult(cols, ragged={"waiting_times": ragged}, warnings=warnings)
-
-
-def _bundle_cost(config, rows):
-    st: FibrilSetup = config.setup
-    per_level = {"kramers": 2e-6, "mfpt": 3e-4, "paper_eq14": 1e-6}[st.fibrils.single_rate]
-    levels = np.maximum(st.fibrils.count * (1 - np.asarray(rows.reduced_load)), 1)
-    cv2 = 1.0 / np.maximum(levels, 1.0)
-    samples = np.clip(cv2 / st.fibrils.target_rel_error**2, st.fibrils.samples, st.fibrils.max_samples)
-    return levels * (per_level + samples * 1e-8) + 5e-3
-
-
-FIBRIL_BUNDLE = (Method("fibril_bundle", run_bundle, BUNDLE_COLUMNS, systems=("fibrils",), stochastic=True,
-                batch_size=1, cost=_bundle_cost,
-                description="N fibrils, equal load sharing: exact event-driven sampling of the total "
-                            "rupture time (death chain with avalanche), rate = 1/mean"))

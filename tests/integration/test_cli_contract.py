@@ -136,7 +136,7 @@ def test_failure_midway_leaves_no_file(tmp_path, monkeypatch):
     a partial one, and the error is one line with exit 1."""
     from noisecontact import cli
     from noisecontact.methods import get_method
-    from noisecontact.rates import mfpt
+    from noisecontact.methods import mfpt
 
     calls = {"n": 0}
     real = mfpt.run_mfpt

@@ -17,11 +17,9 @@ import hashlib
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
-import yaml
-
 from .errors import ConfigError
 from .methods.table import get_method, known_methods
-from .readers import check_keys, read_choice, read_int
+from .readers import check_keys, load_yaml, read_choice, read_int
 from .rows import TaskRows
 
 # ----------------------------------------------------------------------------------
@@ -95,13 +93,7 @@ class Config:
 
 def parse_config(text: str) -> Config:
     """Parse and validate YAML text.  Raises ConfigError (an InputError) on any problem."""
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError("", f"malformed YAML{where}: {problem}") from None
+    raw = load_yaml(text)
     if not isinstance(raw, Mapping):
         raise ConfigError("", "the config must be a YAML mapping of keys (name, contact, particle, sweep, method, ...)")
     system = raw.get("system", "contact")

@@ -1,7 +1,8 @@
 """Validated readers for config values (bottom layer: every section parser uses them).
 
 Each reader checks one value and raises `ConfigError` naming its key path and the
-allowed range.
+allowed range.  `load_yaml` reads the config text itself, refusing a key given twice
+(plain `yaml.safe_load` silently keeps the last one).
 """
 from __future__ import annotations
 
@@ -11,8 +12,54 @@ from typing import Mapping
 
 import numpy as np
 
+import yaml
+
 from .errors import ConfigError
 
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+def _refuse_duplicate_keys(node, path: str) -> None:
+    """ConfigError naming the key path and both lines if a mapping gives a key twice."""
+    if isinstance(node, yaml.MappingNode):
+        seen: dict = {}
+        for key_node, value_node in node.value:
+            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag == _MERGE_TAG:
+                continue
+            key = (key_node.tag, key_node.value)
+            where = join(path, key_node.value)
+            if key in seen:
+                raise ConfigError(where, f"given twice (lines {seen[key] + 1} and {key_node.start_mark.line + 1}); "
+                                         "keep one")
+            seen[key] = key_node.start_mark.line
+            _refuse_duplicate_keys(value_node, where)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _refuse_duplicate_keys(item, join(path, i))
+
+
+def load_yaml(text: str):
+    """The data of one YAML document (safe types only).  ConfigError on malformed YAML (with
+    its line and column) and on a key given twice in one mapping (with both lines)."""
+    loader = yaml.SafeLoader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise ConfigError("", f"malformed YAML{where}: {problem}") from None
+        if node is None:
+            return None
+        _refuse_duplicate_keys(node, "")
+        try:
+            return loader.construct_document(node)
+        except yaml.YAMLError as exc:
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise ConfigError("", f"malformed YAML: {problem}") from None
+    finally:
+        loader.dispose()
 
 
 def check_keys(raw: Mapping, path: str, allowed, required=()) -> None:

@@ -5,12 +5,12 @@ from noisecontact.store import read_ragged, read_results
 from noisecontact.sweep.executors import SerialPool, make_pool
 from noisecontact.sweep.run import run_sweep
 
-LG = "target_rel_error: 0.1, batch_trajectories: 40, lanes: 16, store_waiting_times: true"
+LG = "target_rel_error: 0.1, batch_trajectories: 40, lanes: 16"
 
 
-def _cfg(make_config, seed=3, extra=""):
+def _cfg(make_config, seed=3, store_waiting_times=True):
     cfg = make_config("sphere", loads=(0.4, 0.7), barriers=(2, 3), methods=("langevin",),
-                      langevin=LG + extra, seed=seed)
+                      langevin=LG, seed=seed, store_waiting_times=store_waiting_times)
     return cfg
 
 
@@ -44,7 +44,7 @@ def test_bit_identical_across_workers_and_repeats(tmp_path, config_factory):
 
 def test_different_seed_changes_numbers_and_no_waiting_times_when_disabled(tmp_path, config_factory):
     a = run_sweep(_cfg(config_factory, seed=3), tmp_path / "a.h5", pool=SerialPool(), quiet=True)
-    b = run_sweep(_cfg(config_factory, seed=4, extra=", store_waiting_times: false"), tmp_path / "b.h5",
+    b = run_sweep(_cfg(config_factory, seed=4, store_waiting_times=False), tmp_path / "b.h5",
                   pool=SerialPool(), quiet=True)
     ra, rb = read_results(a).tables["langevin"], read_results(b).tables["langevin"]
     assert not np.array_equal(ra["total_time"], rb["total_time"])

@@ -14,6 +14,8 @@ import click
 import numpy as np
 
 from ._version import __version__
+from .cli_collapse import collapse, landscape, plot
+from .cli_merge import merge
 from .errors import InputError, Interrupted
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
@@ -57,7 +59,7 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
     finished work (rerun with --resume), 1 other failure.
     """
     from .config import load_config
-    from .sweep.run import plan, run_sweep
+    from .sweep.run import check_output, plan, run_sweep
     from .sweep.executors import default_workers
     from .sweep.shard import parse_shard
 
@@ -97,50 +99,15 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
         click.echo(f"estimate {total:.3g} CPU-s, ~{total / w:.3g} s wall on {w} worker(s)")
         click.echo(f"output   {out} (not written: dry run)")
         return
-    from .store import has_partial, journal_path, partial_path
-
-    if out.exists() and resume and not has_partial(out):
-        _already_complete(out, config, shard)
+    done = check_output(out, config, shard, overwrite=overwrite, resume=resume)
+    if done is not None:
         if not quiet:
-            click.echo(f"{out} is already complete; nothing to resume", err=True)
+            click.echo(done, err=True)
         return
-    if out.exists() and resume:
-        _already_complete(out, config, shard)  # finished, but killed before the journal was removed
-        import shutil
-
-        shutil.rmtree(journal_path(out), ignore_errors=True)
-        partial_path(out).unlink(missing_ok=True)
-        if not quiet:
-            click.echo(f"{out} is already complete; removed its leftover journal", err=True)
-        return
-    if out.exists() and not overwrite:
-        _fail_input(f"{out} exists; pass --overwrite to replace it (existing results are never overwritten silently)")
-    if has_partial(out) and not (overwrite or resume):
-        where = journal_path(out) if journal_path(out).exists() else partial_path(out)
-        _fail_input(f"{where} holds an interrupted run; pass --resume to continue it or --overwrite to discard it")
     path = run_sweep(config, out, workers=workers, overwrite=overwrite, quiet=quiet, resume=resume,
                      shard=shard, max_batch=max_batch)
     if not quiet:
         click.echo(f"wrote {path}", err=True)
-
-
-def _already_complete(out, config, shard) -> None:
-    """With --resume on an existing OUTPUT: fine if it is this very sweep, finished."""
-    from .store import open_results_file
-
-    h5 = open_results_file(out)
-    try:
-        a = h5.attrs
-        same = (str(a.get("config_sha256", "")) == config.sha256 and int(a.get("seed", -1)) == config.seed)
-        want_shard = str(shard) if shard is not None and shard.count > 1 else ""
-        have_shard = a.get("shard", "")
-        have_shard = have_shard.decode() if isinstance(have_shard, bytes) else str(have_shard)
-        finished = bool(a.get("complete", False)) or (bool(have_shard) and "shard/rows" in h5)
-    finally:
-        h5.close()
-    if not same or want_shard != have_shard or not finished:
-        _fail_input(f"{out} exists and is not a finished run of this config/seed/shard; "
-                    "pass --overwrite to replace it")
 
 
 # ----------------------------------------------------------------------------------
@@ -181,7 +148,11 @@ def info(path):
 
 
 def _saved_fits(path) -> list[str]:
-    """One line per collapse fit saved with `collapse --save` (/collapse/<model>/<method>)."""
+    """One line per collapse fit saved with `collapse --save` (/collapse/<model>/<method>).
+
+    Reads HDF5 here only until `noisecontact.collapse.saved.saved_fits(path)` (the
+    collapse room's reader of saved fits) is merged; then this calls it.
+    """
     import h5py
 
     lines = []
@@ -201,22 +172,11 @@ def _saved_fits(path) -> list[str]:
     return lines
 
 
-# Commands of later features register here (one line each).
-def _register_optional_commands():
-    import importlib
-
-    for module, name in (("noisecontact.cli_collapse", "collapse"), ("noisecontact.cli_collapse", "plot"),
-                         ("noisecontact.cli_collapse", "landscape"), ("noisecontact.cli_merge", "merge")):
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-            continue
-        cli.add_command(getattr(mod, name))
-
-
-_register_optional_commands()
+# the commands of the other CLI modules (they always ship: a failing import is a real error)
+cli.add_command(collapse)
+cli.add_command(plot)
+cli.add_command(landscape)
+cli.add_command(merge)
 
 
 def main(argv=None) -> int:

@@ -19,7 +19,7 @@ record is re-verified (sha256 of its bytes against its name, zip CRCs, its confi
 rows inside the grid/shard, no row twice); a record that fails is moved aside as
 `*.corrupt`, reported on stderr, and its rows are recomputed: never silently reused.
 
-The final HDF5 file is assembled from the records only at the end (store.write_results),
+The final HDF5 file is assembled from the records only at the end (store.layout.write_results),
 fsync'd and renamed atomically; the journal is removed after that.
 """
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Run a sweep: config -> work units -> pool -> methods -> journal -> HDF5 (parent writes only).
 
-Crash safety (store.py, sweep/journal.py): each finished work unit is committed durably
+Crash safety (store/writer.py, store/journal.py): each finished work unit is committed durably
 the moment it arrives, so a `kill -9` at any point loses at most the units in flight;
 `resume=True` recomputes only uncommitted rows.  SIGTERM / SIGINT / SIGUSR1 stop the
 sweep cleanly: no new work is started, units in flight are dropped (they are recomputed
@@ -9,6 +9,7 @@ committed, and `Interrupted` is raised (the CLI exits with EXIT_INTERRUPTED = 75
 """
 from __future__ import annotations
 
+import shutil
 import signal
 import sys
 import threading
@@ -16,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import Interrupted
+from ..errors import InputError, Interrupted
 from ..methods import get_method
-from ..store import ResultsWriter
+from ..store import ResultsWriter, has_partial, journal_path, open_results_file, partial_path
 from .executors import make_pool
 from .progress import Progress
+from .shard import assignment_sha256, shard_rows
 from .tasks import WorkUnit, work_units
 
 #: signals that stop a sweep cleanly (SLURM sends SIGTERM; `sbatch --signal` may pick USR1)
@@ -49,10 +51,55 @@ def _run_unit(args):
     return unit, result
 
 
+def check_output(out, config, shard=None, *, overwrite: bool = False, resume: bool = False) -> str | None:
+    """Before a sweep writes `out`: None if it should run; a message if there is nothing to
+    do (`resume` on a finished run of this very sweep; a journal left by a kill after the
+    file was published is removed).  InputError if `out` or an unfinished run is in the
+    way and neither `overwrite` nor `resume` says what to do with it."""
+    out = Path(out)
+    if out.exists() and resume and not has_partial(out):
+        _already_complete(out, config, shard)
+        return f"{out} is already complete; nothing to resume"
+    if out.exists() and resume:
+        _already_complete(out, config, shard)  # finished, but killed before the journal was removed
+        shutil.rmtree(journal_path(out), ignore_errors=True)
+        partial_path(out).unlink(missing_ok=True)
+        return f"{out} is already complete; removed its leftover journal"
+    if out.exists() and not overwrite:
+        raise InputError(f"{out} exists; pass --overwrite to replace it (existing results are never overwritten silently)")
+    if has_partial(out) and not (overwrite or resume):
+        where = journal_path(out) if journal_path(out).exists() else partial_path(out)
+        raise InputError(f"{where} holds an interrupted run; pass --resume to continue it or --overwrite to discard it")
+    return None
+
+
+def _already_complete(out, config, shard) -> None:
+    """With --resume on an existing OUTPUT: fine if it is this very sweep, finished."""
+    h5 = open_results_file(out)
+    try:
+        a = h5.attrs
+        same = (str(a.get("config_sha256", "")) == config.sha256 and int(a.get("seed", -1)) == config.seed)
+        want_shard = str(shard) if shard is not None and shard.count > 1 else ""
+        have_shard = a.get("shard", "")
+        have_shard = have_shard.decode() if isinstance(have_shard, bytes) else str(have_shard)
+        finished = bool(a.get("complete", False)) or (bool(have_shard) and "shard/rows" in h5)
+    finally:
+        h5.close()
+    if not same or want_shard != have_shard or not finished:
+        raise InputError(f"{out} exists and is not a finished run of this config/seed/shard; "
+                    "pass --overwrite to replace it")
+
+
+def open_writer(out_path, config, grid, methods, *, shard=None, **kw) -> ResultsWriter:
+    """The `ResultsWriter` of a sweep (of shard I of N: its rows and the assignment's
+    fingerprint are computed here, so the store never needs the sharding rules)."""
+    if shard is not None and shard.count > 1:
+        kw.update(rows=shard_rows(config, shard), assignment_sha256=assignment_sha256(config, shard.count))
+    return ResultsWriter(out_path, config, grid, methods, shard=shard, **kw)
+
+
 def plan(config, shard=None) -> list[tuple]:
     """(method, rows, estimated seconds per row) for every method of the config (of the shard)."""
-    from .shard import shard_rows
-
     grid = config.grid()
     if shard is not None:
         grid = grid.take(shard_rows(config, shard))
@@ -144,8 +191,8 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
     grid = config.grid()
     methods = [get_method(n) for n in config.methods]
     notes: list[str] = []
-    writer = ResultsWriter(out_path, config, grid, methods, overwrite=overwrite, resume=resume,
-                           shard=shard, notes=notes)
+    writer = open_writer(out_path, config, grid, methods, overwrite=overwrite, resume=resume,
+                         shard=shard, notes=notes)
     for n in notes:
         warn_stream.write(f"warning: {n}\n")
     n_target = int(writer.rows.size) * len(methods)
@@ -175,7 +222,7 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
             progress.close()
             with guard.defer():
                 path = writer.finalize()
-        for w in writer._warnings:
+        for w in writer.warnings:
             warn_stream.write(f"warning: {w}\n")
     except _Stop:
         pool = _terminate(pool, own_pool)

@@ -123,3 +123,11 @@ def assignment_sha256(config, count: int) -> str:
     n = len(config.grid())
     a = np.zeros(n, dtype=np.int64) if count == 1 else assign(row_costs(config), count)
     return hashlib.sha256(np.ascontiguousarray(a, dtype="<i8").tobytes()).hexdigest()
+
+
+def shard_owners(config_text: str, count: int, rows) -> np.ndarray:
+    """The shard (of `count`) that owns each of `rows`, recomputed from a config's text (for
+    `store.merge.merge_parts` to name the shards whose rows are missing)."""
+    from ..config import parse_config
+
+    return assign(row_costs(parse_config(config_text)), int(count))[np.asarray(rows, dtype=np.int64)]

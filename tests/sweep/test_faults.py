@@ -22,7 +22,7 @@ from _sweeputil import SLOW, assert_same_results, cli
 
 from noisecontact.config import parse_config
 from noisecontact.store import journal_path
-from noisecontact.sweep.journal import CorruptRecord, Journal
+from noisecontact.store.journal import CorruptRecord, Journal
 
 
 def _start(cwd, workers, extra=()):

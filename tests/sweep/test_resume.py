@@ -10,9 +10,9 @@ from _sweeputil import SMALL, assert_same_results, cli, one_line_error
 from noisecontact.config import parse_config
 from noisecontact.errors import InputError
 from noisecontact.methods import get_method
-from noisecontact.store import ResultsWriter, journal_path, read_results
+from noisecontact.store import journal_path, read_results
 from noisecontact.sweep.executors import SerialPool
-from noisecontact.sweep.run import _run_unit, run_sweep
+from noisecontact.sweep.run import _run_unit, open_writer, run_sweep
 from noisecontact.sweep.shard import ShardSpec
 from noisecontact.sweep.tasks import work_units
 
@@ -24,7 +24,7 @@ def _sweep(cfg, out, **kw):
 def _half_done(cfg, out, fraction=0.5, **kw):
     """Commit about `fraction` of the work units, as a killed run would leave them."""
     methods = [get_method(m) for m in cfg.methods]
-    w = ResultsWriter(out, cfg, cfg.grid(), methods, **kw)
+    w = open_writer(out, cfg, cfg.grid(), methods, **kw)
     units = [u for m in methods for u in work_units(m, w.todo(m.name), 3)]
     for u in units[: int(len(units) * fraction)]:
         _, res = _run_unit((cfg, u))
@@ -210,7 +210,7 @@ def test_interrupted_info_points_to_journal(tmp_path, cfg):
 def test_two_sweeps_never_share_a_journal(tmp_path, cfg):
     out = tmp_path / "out.h5"
     w = _half_done(cfg, out)
-    from noisecontact.sweep.journal import Journal
+    from noisecontact.store.journal import Journal
 
     fd = Journal(journal_path(out)).lock()  # a sweep is running on it
     try:

@@ -9,7 +9,7 @@ import pytest
 from _sweeputil import LANGEVIN, SMALL, TINY, assert_same_results, cli, one_line_error
 
 from noisecontact import methods
-from noisecontact.cli_merge import merge_parts
+from noisecontact.store import merge_parts
 from noisecontact.config import parse_config
 from noisecontact.errors import InputError
 from noisecontact.methods import Method, MethodResult

@@ -172,7 +172,7 @@ def read_values(raw, path: str, **bounds) -> np.ndarray:
 def noise_to_K(kind: str, values: np.ndarray, barrier, m: float, tau_L: float) -> np.ndarray:
     """K (m^2/s^3) per grid row from the `sweep.noise` values of one kind: `K` as given,
     `inv_K` inverted, `barrier_over_kT` the K at which barrier / kT_eff equals the value,
-    kT_eff = m K tau_L / 2 (NOTES.md).  `barrier()` returns the rows' barriers (J); it is
+    kT_eff = m K tau_L / 2 (docs/physics.md, "Noise and effective temperature").  `barrier()` returns the rows' barriers (J); it is
     called for that kind only.  Shared by every system's grid."""
     if kind == "K":
         return values

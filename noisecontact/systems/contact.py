@@ -35,7 +35,7 @@ class ContactSetup:
     system = "contact"
 
     def kT_eff(self, K):
-        """Effective temperature m K tau_L / 2 (eq. 2, NOTES.md), J."""
+        """Effective temperature m K tau_L / 2 (eq. 2; docs/physics.md, "Noise and effective temperature"), J."""
         return 0.5 * self.m * np.asarray(K, dtype=float) * self.tau_L
 
     @property

@@ -28,7 +28,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import ConfigError
-from ..readers import (check_keys, join, noise_to_K, read_choice, read_float, read_int, read_values, read_one_of)
+from ..readers import check_keys, join, noise_to_K, read_float, read_int, read_one_of, read_values
 from ..rows import TaskRows
 from .contact import parse_noise
 

@@ -1,7 +1,7 @@
 """A real SLURM integration test: array job + dependent merge, including a SIGTERM'd,
 requeued and resumed shard.  Skips (with the reason) when no cluster is available.
 
-CI: `../shared/tools/local-slurm/start.sh` brings up a single-node cluster (root, ~15 s).
+CI brings up a single-node cluster first (root, ~15 s; docs/cluster.md).
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ SCRIPT = REPO / "scripts" / "slurm_sweep.sh"
 
 def _cluster_or_skip():
     if shutil.which("sbatch") is None:
-        pytest.skip("sbatch not on PATH: no SLURM here (CI starts one with ../shared/tools/local-slurm/start.sh)")
+        pytest.skip("sbatch not on PATH: no SLURM here (CI starts a single-node cluster; docs/cluster.md)")
     try:
         r = subprocess.run(["sinfo", "-h", "-o", "%T"], capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired) as exc:

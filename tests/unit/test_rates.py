@@ -140,7 +140,7 @@ def test_log_rate_finite_when_rate_underflows():
 
 def test_absorb_at_barrier_top_halves_the_time_at_high_barrier():
     """Absorbing at a1 counts walkers that would recross as escaped: the rate doubles as
-    the barrier grows (NOTES.md: the factor up to ~2), with a correction that falls like
+    the barrier grows (docs/physics.md, "The absorbing point": the factor up to ~2), with a correction that falls like
     sqrt(kT / barrier) (checked: quadrupling the barrier halves it, to 20%)."""
     noise = "barrier_over_kT: [40, 160, 640]"
     a, _ = run_method(config_text(noise=noise, absorb=1.0), "mfpt")
@@ -183,5 +183,5 @@ absorb_at: {absorb!r}
         assert cols["barrier"][0] >= 0
     if bkt > 50:
         # Kramers is the high-barrier limit of the exact rate; absorbing at the top at most
-        # doubles the rate (NOTES.md), with corrections O(sqrt(kT/barrier)) < 0.15 here
+        # doubles the rate (docs/physics.md, "The absorbing point"), with corrections O(sqrt(kT/barrier)) < 0.15 here
         assert abs(out["kramers"] - out["mfpt"]) < math.log(2) + 0.15

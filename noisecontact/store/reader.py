@@ -12,6 +12,7 @@ from ..errors import InputError
 from .layout import FORMAT, FORMAT_VERSION, journal_path
 
 
+@dataclass
 class Results:
     """A results file read into memory (small: one row per grid point)."""
 

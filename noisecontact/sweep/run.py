@@ -87,7 +87,7 @@ def _already_complete(out, config, shard) -> None:
         h5.close()
     if not same or want_shard != have_shard or not finished:
         raise InputError(f"{out} exists and is not a finished run of this config/seed/shard; "
-                    "pass --overwrite to replace it")
+                         "pass --overwrite to replace it")
 
 
 def open_writer(out_path, config, grid, methods, *, shard=None, **kw) -> ResultsWriter:

@@ -16,6 +16,7 @@ import numpy as np
 from ._version import __version__
 from .cli_collapse import collapse, landscape, plot
 from .cli_merge import merge
+from .collapse.saved import saved_fits
 from .errors import InputError, Interrupted
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
@@ -141,25 +142,12 @@ def info(path):
         if "damping_ratio" in t and done.any():
             line += f"; omega_b*tau_L in [{t['damping_ratio'][done].min():.3g}, {t['damping_ratio'][done].max():.3g}]"
         click.echo(line)
-    for line in _saved_fits(path):
+    for line in saved_fits(path):
         click.echo(line)
     for w in res.warnings:
         click.echo(f"warning   {w}")
 
 
-def _saved_fits(path) -> list[str]:
-    """One line per collapse fit saved with `collapse --save` (/collapse/<model>/<method>).
-
-    Reads HDF5 here only until `noisecontact.collapse.saved.saved_fits(path)` (the
-    collapse room's reader of saved fits) is merged; then this calls it.
-    """
-    import h5py
-
-    lines = []
-    with h5py.File(path, "r") as h5:
-        group = h5.get("collapse")
-        if group is None:
-            return lines
         for model in sorted(group):
             for method in sorted(group[model]):
                 a = group[model][method].attrs

@@ -3,7 +3,8 @@
 A new geometry is a new module here with a frozen dataclass subclassing `Landscape`,
 registered in `GEOMETRIES` below with the config keys it takes.
 """
-from .base import POWERS, Equilibria, Landscape, reduced_curvature, reduced_energy, reduced_force
+from .base import Equilibria, Landscape
+from .power_sum import POWERS, reduced_curvature, reduced_energy, reduced_force
 from .cone import Cone
 from .flat import FlatPunch
 from .sphere import Sphere

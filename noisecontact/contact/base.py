@@ -9,13 +9,15 @@ that is a sum of powers of the contact radius a.  In dimensionless units
 
 each energy is universal in (x, s):
 
-    u(x; s) = sum_k c_k(s) x**POWERS[k],     POWERS = (5, 3, 2, 1, -1)
+    u(x; s) = sum_k c_k(s) x**p_k,     p = POWERS = (5, 3, 2, 1, -1)
 
-so one numba kernel serves every geometry given the 5 coefficients, and the analytic
-work (roots, barrier, curvatures) is done once per geometry, cancellation-free.
+so one numba kernel serves every geometry given the 5 coefficients (the polynomial and
+its derivatives live in `power_sum`), and the analytic work (roots, barrier,
+curvatures) is done once per geometry, cancellation-free.
 
 A geometry may have a reflecting wall at x = x_wall (the flat punch: the crack front
-cannot pass the punch edge, NOTES.md); for the others x_wall = inf.
+cannot pass the punch edge, docs/physics.md "The flat punch"); for the others
+x_wall = inf.
 
 Time unit: tau0 = gamma a2(0)^2 / U_b with gamma = m / tau_L, the overdamped relaxation
 time of the well; diffusion in x is then 1 / beta with beta = U_b / kT_eff.
@@ -28,36 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-POWERS = np.array([5.0, 3.0, 2.0, 1.0, -1.0])
+# (the rate modules and the Langevin setup also import these three from here)
+from .power_sum import reduced_curvature, reduced_energy, reduced_force
 
 # 32-point Gauss-Legendre rule on [0, 1] for barrier integrals near Pc.
 _GL_T, _GL_W = np.polynomial.legendre.leggauss(32)
 _GL_T = 0.5 * (_GL_T + 1.0)
 _GL_W = 0.5 * _GL_W
-
-
-def reduced_energy(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """u(x) = sum_k c_k x^p_k; coeffs has shape (..., 5) broadcasting against x[..., None]."""
-    x = np.asarray(x, dtype=float)
-    c = np.asarray(coeffs, dtype=float)
-    return (c[..., 0] * x**5 + c[..., 1] * x**3 + c[..., 2] * x**2 + c[..., 3] * x
-            + c[..., 4] / x)
-
-
-def reduced_force(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """du/dx."""
-    x = np.asarray(x, dtype=float)
-    c = np.asarray(coeffs, dtype=float)
-    return (5 * c[..., 0] * x**4 + 3 * c[..., 1] * x**2 + 2 * c[..., 2] * x + c[..., 3]
-            - c[..., 4] / x**2)
-
-
-def reduced_curvature(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """d2u/dx2."""
-    x = np.asarray(x, dtype=float)
-    c = np.asarray(coeffs, dtype=float)
-    return (20 * c[..., 0] * x**3 + 6 * c[..., 1] * x + 2 * c[..., 2]
-            + 2 * c[..., 4] / x**3)
 
 
 def _quotient_poly(c: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
@@ -239,9 +218,3 @@ class Landscape(ABC):
         """Geometry constants stored as attributes of /results."""
         return {"Pc": self.critical_load, "U_b": self.energy_scale, "a0": self.length_scale}
 
-
-def check_reduced_load(s: np.ndarray) -> np.ndarray:
-    s = np.asarray(s, dtype=float)
-    if np.any(~((s > 0) & (s < 1))):
-        raise ValueError("reduced load P/Pc must lie in (0, 1)")
-    return s

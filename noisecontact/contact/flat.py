@@ -1,4 +1,5 @@
-"""Flat punch, eq. (9):  U = -P^2/(3 E* a) - pi W a^2,  read as in NOTES.md.
+"""Flat punch, eq. (9):  U = -P^2/(3 E* a) - pi W a^2,  read as in docs/physics.md
+"The flat punch".
 
 a is the radius of the contact (crack front) under a rigid flat punch of radius a_p,
 constrained to a <= a_p: the stable state is the wall a = a_p, the barrier top is at
@@ -61,7 +62,7 @@ class FlatPunch(Landscape):
 
     def paper_eq10_barrier(self, P):
         """Eq. (10) as printed, W a^2 [0.89 (P/Pc)^2 (1 - (Pc/P)^(2/3)) + 0.44 (1 - (P/Pc)^(4/3))],
-        kept only to show its discrepancy with eq. (9) (NOTES.md)."""
+        kept only to show its discrepancy with eq. (9) (docs/physics.md "The flat punch")."""
         s = self.reduced_load(P)
         return self.W * self.punch_radius**2 * (
             0.89 * s**2 * (1 - s ** (-2.0 / 3.0)) + 0.44 * (1 - s ** (4.0 / 3.0)))

@@ -6,8 +6,9 @@ Pc = -3 pi W R / 2 and U_b = 0.6 pi W a0^2 = (6 pi W)^(5/3) R^(4/3) / (10 E*^(2/
     u = [ (2/5) x^5 + (s/2 - 1) x^2 - (s^2/8) / x ] / 0.6
 
 Equilibria (eq. 4b) in y = x^3:  y^2 - (1 - s/2) y + s^2/16 = 0, so
-y2 = (1 - s/2 + sqrt(1 - s)) / 2 and y1 = s^2 / (16 y2) (product of the roots,
-NOTES.md), y2 - y1 = sqrt(1 - s) exactly: no cancellation anywhere.
+y2 = (1 - s/2 + sqrt(1 - s)) / 2 and y1 = s^2 / (16 y2) (the product of the roots is
+s^2/16, so the small root needs no subtraction), y2 - y1 = sqrt(1 - s) exactly: no
+cancellation anywhere.
 """
 from __future__ import annotations
 

@@ -18,6 +18,10 @@ bit for about one x in ten, so each kernel keeps the reading it has always used 
 results of every shipped config are bit-identical across refactorings): the overdamped
 sweep and the contact model use the direct reciprocal, the overdamped guarded step and
 the underdamped model the squared one.
+
+numba's on-disk cache keys a kernel on its own file only: after editing the numba forms
+here, delete the `__pycache__` of `langevin/steppers` and `langevin` (or touch those
+files), or the cached kernels keep the old polynomial.
 """
 from __future__ import annotations
 

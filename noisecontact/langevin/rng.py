@@ -9,11 +9,13 @@ API (small on purpose; other engines may reuse it):
     u = next_double(state, l)               # uniform in [0, 1) with 53 bits
     z = normal(state, l)                    # exact N(0, 1) (256-layer ziggurat)
 
-    # fast vectorisable path for a block of lanes (see steppers/overdamped.py):
-    bad = normal_block(state, z)            # fills z[l] for every lane; returns the
-                                            # number of lanes that need the slow path,
-                                            # which it has already completed exactly
-                                            # (z is exact N(0,1) on return either way)
+    # fast vectorisable path inside a kernel's lane loop (see steppers/overdamped.py):
+    r, z, slow = ziggurat_fast(state, l)    # z exact unless `slow` (~0.7% of draws) ...
+    z = normal_finish(state, l, r)          # ... which this finishes exactly
+    # the same for a whole block of lanes:
+    bad = normal_block(state, z, raw)       # fills z[l] for every lane (raw: uint64
+                                            # scratch); returns how many lanes took the
+                                            # slow path, already completed exactly
 
 Generator: xoshiro256++ 1.0 (Blackman & Vigna 2019), period 2^256 - 1, one independent
 state per lane seeded with 256 bits from SeedSequence.generate_state (a lane state can
@@ -24,7 +26,7 @@ gets its own, independent of process and order.
 Gaussian: the 256-layer ziggurat of Marsaglia & Tsang (2000) in the 64-bit form numpy
 uses (8 bits of layer index, 1 sign bit, 52 bits of abscissa), exact: the rectangle test
 accepts ~99.3% of draws; wedge and tail draws (Marsaglia's exact tail method) are
-finished by `_normal_finish`, which continues the same rejection loop.  The block
+finished by `normal_finish`, which continues the same rejection loop.  The block
 routine splits the two so the common path vectorises (AVX2/AVX-512 gathers).
 """
 from __future__ import annotations
@@ -33,6 +35,8 @@ import math
 
 import numba as nb
 import numpy as np
+
+from .steppers import FASTMATH
 
 N_LAYERS = 256
 _R = 3.6541528853610088  # start of the tail
@@ -106,12 +110,12 @@ def next_double(s, l):
     return float(next_u64(s, l) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@nb.njit(inline="always", cache=True, fastmath=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, fastmath=FASTMATH, error_model="numpy")
 def ziggurat_fast(s, l):
     """The vectorisable common path of one Gaussian draw on lane l (advances the lane).
 
     Returns (r, z, slow): z is exact N(0, 1) unless `slow` (the ~0.7% of draws that fail
-    the rectangle test), which the caller finishes with `_normal_finish(s, l, r)`.
+    the rectangle test), which the caller finishes with `normal_finish(s, l, r)`.
     Inlined into the engine's lane loops so the generator fuses with the step.
     """
     r = next_u64(s, l)
@@ -130,7 +134,7 @@ def took_slow_path(r):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _normal_finish(s, l, r):
+def normal_finish(s, l, r):
     """Finish one ziggurat draw from its first 64 bits `r`: the exact N(0, 1) value.  For
     an r that passed the rectangle test it returns the fast-path value of `ziggurat_fast`
     without drawing more."""
@@ -167,10 +171,10 @@ def normal(s, l):
     if rabs < KI[idx]:
         x = float(rabs) * WI[idx]
         return -x if (rr & np.uint64(1)) else x
-    return _normal_finish(s, l, r)
+    return normal_finish(s, l, r)
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def normal_block(s, z, raw):
     """Fill z[:L] with exact N(0, 1) draws, one per lane; `raw` is a uint64 scratch of
     length L.  Returns how many lanes took the (exact) slow path."""
@@ -184,7 +188,7 @@ def normal_block(s, z, raw):
     if nbad:
         for l in range(L):
             if took_slow_path(raw[l]):
-                z[l] = _normal_finish(s, l, raw[l])
+                z[l] = normal_finish(s, l, raw[l])
     return nbad
 
 

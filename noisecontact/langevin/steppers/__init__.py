@@ -13,4 +13,13 @@ are imported lazily by `langevin.ensemble` so a sweep compiles only what it uses
     contact.py      BAOAB in momentum with a geodesic drift for eq. A4 (`contact`:
                     position-dependent inertia m (d delta/d a)^2 and friction m a / c_f)
     lanes.py        lane compaction shared by the three (`compact_lanes`)
+
+The landscape's force and curvature come from `contact.power_sum` (one polynomial for
+every kernel).  Every kernel compiles with the one fastmath flag set `FASTMATH` below.
 """
+
+#: the fastmath flags of every Langevin kernel (steppers, AMS): all of LLVM's fast-math
+#: except nnan and ninf, because the kernels compare against inf (no wall: q_wall = inf,
+#: no guard: theta = inf) and those flags would let LLVM assume such comparisons away.
+#: Functions inlined with inline="always" compile under their caller's flags.
+FASTMATH = {"contract", "arcp", "nsz", "afn", "reassoc"}

@@ -34,35 +34,27 @@ import math
 import numba as nb
 import numpy as np
 
-from ..rng import _normal_finish, normal, took_slow_path, ziggurat_fast
+from ...contact import power_sum
+from ..rng import normal_finish, normal, took_slow_path, ziggurat_fast
+from . import FASTMATH
 from .lanes import IDLE_AGE, compact_lanes, refill_lane
 
-_FM = {"contract", "arcp", "nsz", "afn", "reassoc"}
 
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def _du(x, c):
-    ix2 = 1.0 / (x * x)
-    x2 = x * x
-    return (5.0 * c[0] * x2 * x2 + 3.0 * c[1] * x2 + 2.0 * c[2] * x + c[3] - c[4] * ix2,
-            20.0 * c[0] * x2 * x + 6.0 * c[1] * x + 2.0 * c[2] + 2.0 * c[4] * ix2 / x)
+    """(u'(x), u''(x)), 1/x^2 read as one division (see `power_sum`)."""
+    return power_sum.du_d2u(x, c[0], c[1], c[2], c[3], c[4])
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def effective_mass(x, e, eps):
-    x2 = x * x
-    d = 5.0 * e[0] * x2 * x2 + 3.0 * e[1] * x2 + 2.0 * e[2] * x + e[3] - e[4] / x2
+    """mu(x) = eps_c D(x)^2, D = sum_k p_k e_k x^(p_k - 1): the power sum's slope with the
+    coefficients e = dc/ds."""
+    d = power_sum.du(x, e[0], e[1], e[2], e[3], e[4])
     return eps * d * d
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _geodesic(x, p, e, eps, tau, xmin):
-    """A step (public form, mu recomputed): returns (x, p) after time tau."""
-    xn, pn, _ = _geodesic_mu(x, p, effective_mass(max(x, xmin), e, eps), e, eps, tau, xmin)
-    return xn, pn
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def _geodesic_mu(x, p, mu0, e, eps, tau, xmin):
     """Geodesic A step with mu0 = mu(max(x, xmin)) known; returns (x, p, mu(max(x, xmin)))
     at the new point, so that the next operation need not recompute it."""
@@ -73,7 +65,7 @@ def _geodesic_mu(x, p, mu0, e, eps, tau, xmin):
     return xn, sg * math.sqrt(mun), mun
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def _step_fkm(x, p, f, k, mu, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
     """One BAOAB step from (x, p) with f = u'(x), k = u''(x), mu = mu(x) (all at max(x,
     xmin)) known; returns (x, p, f, k, mu) at the new point (first-same-as-last: the
@@ -93,7 +85,7 @@ def _step_fkm(x, p, f, k, mu, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
     return x, p, f, k, mu
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def step(x, p, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
     """One BAOAB step (x, p) -> (x, p) with standard normal z: the chain `run_batch`
     samples (public: langevin/ams.py steps its walkers with it)."""
@@ -103,7 +95,7 @@ def step(x, p, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
     return x, p
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens):
     """n_traj trajectories to absorption (x <= b) or censoring; returns trajectory-steps.
 
@@ -178,7 +170,7 @@ def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
                 age[l] = -never
                 continue
             if took_slow_path(raw[l]):  # redo the step with the exact normal
-                z = _normal_finish(state, l, raw[l])
+                z = normal_finish(state, l, raw[l])
                 xc = max(xo[l], xmin)
                 fo, ko = _du(xc, c)
                 x[l], p[l], fa[l], ka[l], ma[l] = _step_fkm(xo[l], po[l], fo, ko, effective_mass(xc, e, eps), z, c, e, eps,

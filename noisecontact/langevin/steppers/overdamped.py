@@ -1,11 +1,12 @@
 """Overdamped first-passage kernel (additive noise), lane-parallel, one batch per call.
 
-Models (all dimensionless, Landscape units; see docs/sections/langevin.md):
+Models (all dimensionless, Landscape units; docs/physics.md "Units and dimensionless scales"):
 
 * model 0, `overdamped` (the a-coordinate Smoluchowski dynamics behind eq. 2):
       dx = -u'(x) dt + sqrt(2/beta) dW,     time unit tau0 = gamma a0^2 / U_b.
 * model 1, `contact_overdamped` (eq. A4 without inertia, friction zeta(a) = m a / c_f,
-  Stratonovich), written in y = x^2/2 where the noise is additive (NOTES.md):
+  Stratonovich, docs/physics.md "Stratonovich, not Ito"), written in y = x^2/2 where
+  the noise is additive:
       dy = [-u'(x) + ito / (beta x^2)] dt + sqrt(2/beta_c) dW,   x = sqrt(2 y),
   time unit tau_c = (m a0 / c_f) a0^2 / U_b; ito = 1 adds the Ito-reading drift
   (the x-space Ito SDE dx = -u'/x dt + sigma/x dW), ito = 0 is the Stratonovich default.
@@ -42,131 +43,90 @@ import math
 import numba as nb
 import numpy as np
 
-from ..rng import _normal_finish, next_double, ziggurat_fast
+from ...contact import power_sum
+from ...contact.power_sum import reduced_curvature
+from ..rng import normal_finish, next_double, ziggurat_fast
+from . import FASTMATH
 from .lanes import IDLE_AGE, compact_lanes, refill_lane
 
-_FM = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf walls must compare
 QMAX = 23.0  # bridge kill probabilities below e^-23 (1e-10) are not drawn
 
 
-# Step functions, one pair per (model, scheme), written out at module level (numba's
-# on-disk cache needs importable, non-closure globals).
-#   fast(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig) -> (q_next, q_predictor): the
-#       plain scheme, used in the vectorised sweep wherever the guard is inactive.
-#   guarded(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta) -> q_next: the same
-#       step with the curvature guard; identical to `fast` wherever dt k <= theta (g = 1
-#       exactly), used for the rare flagged lanes.
-# model 0: q = x; model 1: q = y = x^2/2 (x = sqrt(2 y), Ito drift ito_beta / x^2).
+# Step functions.  `model` and `scheme` are arguments, but every call site passes them
+# as literals (run_batch branches once, outside the lane loop, and `guarded_step` once,
+# at its top), so after inlining each (model, scheme) compiles to its own branch-free
+# code.  model 0: q = x; model 1: q = y = x^2/2 (x = sqrt(2 y), Ito drift ito_beta / x^2,
+# ito_beta = 0 for the Stratonovich reading); scheme 0 Euler-Maruyama, 1 Heun.
+# The sweep's drift takes 1/x^2 as one division and the guarded step as (1/x)^2 (the
+# two readings of `power_sum`; they have always differed so, see there).
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _drift0(q, c5, c3, c2, c1, cm, ito_beta, qmin):
-    x = max(q, qmin)
-    ix2 = 1.0 / (x * x)
-    x2 = x * x
-    return -(5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2)
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _coordinate(model, q, qmin):
+    """x from the kernel coordinate q (x itself, or y = x^2/2), floored at qmin."""
+    if model == 0:
+        return max(q, qmin)
+    return math.sqrt(2.0 * max(q, qmin))
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _drift1(q, c5, c3, c2, c1, cm, ito_beta, qmin):
-    x = math.sqrt(2.0 * max(q, qmin))
-    ix2 = 1.0 / (x * x)
-    x2 = x * x
-    return -(5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2) + ito_beta * ix2
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _drift(model, q, c5, c3, c2, c1, cm, ito_beta, qmin):
+    """dq/dt without noise: -u'(x), in y with the Ito term ito_beta / x^2."""
+    x = _coordinate(model, q, qmin)
+    f = -power_sum.du(x, c5, c3, c2, c1, cm)
+    if model == 0:
+        return f
+    return f + ito_beta * (1.0 / (x * x))
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _dc0(q, c5, c3, c2, c1, cm, ito_beta, qmin):
-    x = max(q, qmin)
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _drift_curvature(model, q, c5, c3, c2, c1, cm, ito_beta, qmin):
+    """(drift, k): k = d(-drift)/dq, the local curvature the step guard reads."""
+    x = _coordinate(model, q, qmin)
+    du, d2u = power_sum.du_d2u_inv(x, c5, c3, c2, c1, cm)
+    if model == 0:
+        return -du, d2u
     ix = 1.0 / x
     ix2 = ix * ix
-    x2 = x * x
-    du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
-    d2u = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
-    return -du, d2u
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _dc1(q, c5, c3, c2, c1, cm, ito_beta, qmin):
-    x = math.sqrt(2.0 * max(q, qmin))
-    ix = 1.0 / x
-    ix2 = ix * ix
-    x2 = x * x
-    du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
-    d2u = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
     return -du + ito_beta * ix2, d2u * ix + 2.0 * ito_beta * ix2 * ix2
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _fast00(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
-    qn = q + _drift0(q, c5, c3, c2, c1, cm, ito_beta, qmin) * dt + sig * z
-    return qn, qn
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _fast01(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
-    f = _drift0(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _fast_step(model, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2):
+    """Branch-free step for the sweep: Euler (w1, w2) = (1, 0), Heun (1/2, 1/2);
+    returns (q_next, q_predictor)."""
+    f = _drift(model, q, c5, c3, c2, c1, cm, ito_beta, qmin)
     noise = sig * z
     qp = q + f * dt + noise
-    f2 = _drift0(qp, c5, c3, c2, c1, cm, ito_beta, qmin)
-    return q + 0.5 * (f + f2) * dt + noise, qp
+    f2 = _drift(model, qp, c5, c3, c2, c1, cm, ito_beta, qmin)
+    return q + (w1 * f + w2 * f2) * dt + noise, qp
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _guarded00(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
-    f, k = _dc0(q, c5, c3, c2, c1, cm, ito_beta, qmin)
-    g = 1.0 / (1.0 + max(0.0, dt * k - theta))
-    return q + g * f * dt + sig * z
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _guarded01(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
-    f, k = _dc0(q, c5, c3, c2, c1, cm, ito_beta, qmin)
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _guarded(model, scheme, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
+    f, k = _drift_curvature(model, q, c5, c3, c2, c1, cm, ito_beta, qmin)
     g = 1.0 / (1.0 + max(0.0, dt * k - theta))
     noise = sig * z
     qn = q + g * f * dt + noise
-    f2, k2 = _dc0(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
+    if scheme == 0:
+        return qn
+    f2, k2 = _drift_curvature(model, qn, c5, c3, c2, c1, cm, ito_beta, qmin)
     g2 = 1.0 / (1.0 + max(0.0, dt * k2 - theta))
     return q + 0.5 * (g * f + g2 * f2) * dt + noise
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _fast10(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
-    qn = q + _drift1(q, c5, c3, c2, c1, cm, ito_beta, qmin) * dt + sig * z
-    return qn, qn
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _fast11(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig):
-    f = _drift1(q, c5, c3, c2, c1, cm, ito_beta, qmin)
-    noise = sig * z
-    qp = q + f * dt + noise
-    f2 = _drift1(qp, c5, c3, c2, c1, cm, ito_beta, qmin)
-    return q + 0.5 * (f + f2) * dt + noise, qp
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _guarded10(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
-    f, k = _dc1(q, c5, c3, c2, c1, cm, ito_beta, qmin)
-    g = 1.0 / (1.0 + max(0.0, dt * k - theta))
-    return q + g * f * dt + sig * z
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _guarded11(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
-    f, k = _dc1(q, c5, c3, c2, c1, cm, ito_beta, qmin)
-    g = 1.0 / (1.0 + max(0.0, dt * k - theta))
-    noise = sig * z
-    qn = q + g * f * dt + noise
-    f2, k2 = _dc1(qn, c5, c3, c2, c1, cm, ito_beta, qmin)
-    g2 = 1.0 / (1.0 + max(0.0, dt * k2 - theta))
-    return q + 0.5 * (g * f + g2 * f2) * dt + noise
-
-
-#: (model, scheme) -> (fast, guarded); model 0 = x (overdamped), 1 = y
-#: (contact_overdamped); scheme 0 = Euler-Maruyama, 1 = Heun
-STEPS = {(0, 0): (_fast00, _guarded00), (0, 1): (_fast01, _guarded01),
-         (1, 0): (_fast10, _guarded10), (1, 1): (_fast11, _guarded11)}
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def guarded_step(model, scheme, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
+    """One step with the curvature guard (the drift divided by 1 + max(0, dt k - theta)):
+    q_next.  Agrees with the sweep's fast step to rounding wherever dt k <= theta.  Used
+    by the rare pass of `run_batch` and by AMS."""
+    if model == 0:
+        if scheme == 0:
+            return _guarded(0, 0, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+        return _guarded(0, 1, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+    if scheme == 0:
+        return _guarded(1, 0, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+    return _guarded(1, 1, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
 
 
 def guard_threshold(c, model: int, ito_beta: float, dt: float, theta: float, x_from: float,
@@ -177,7 +137,7 @@ def guard_threshold(c, model: int, ito_beta: float, dt: float, theta: float, x_f
     if not math.isfinite(theta):
         return math.inf
     x = np.geomspace(x_from, x_to, 8193)
-    k = 20.0 * c[0] * x**3 + 6.0 * c[1] * x + 2.0 * c[2] + 2.0 * c[4] / x**3
+    k = reduced_curvature(c, x)
     if model == 1:
         k = k / x + 2.0 * ito_beta / x**4
     bad = np.flatnonzero(dt * k >= 0.9 * theta)
@@ -185,37 +145,18 @@ def guard_threshold(c, model: int, ito_beta: float, dt: float, theta: float, x_f
     return float(xh if model == 0 else 0.5 * xh * xh)
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _fast_m0(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2):
-    """Branch-free x step for the sweep: Euler (w1, w2) = (1, 0), Heun (1/2, 1/2)."""
-    f = _drift0(q, c5, c3, c2, c1, cm, ito_beta, qmin)
-    noise = sig * z
-    qp = q + f * dt + noise
-    f2 = _drift0(qp, c5, c3, c2, c1, cm, ito_beta, qmin)
-    return q + (w1 * f + w2 * f2) * dt + noise, qp
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _fast_m1(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2):
-    """The same in y = x^2/2."""
-    f = _drift1(q, c5, c3, c2, c1, cm, ito_beta, qmin)
-    noise = sig * z
-    qp = q + f * dt + noise
-    f2 = _drift1(qp, c5, c3, c2, c1, cm, ito_beta, qmin)
-    return q + (w1 * f + w2 * f2) * dt + noise, qp
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _sweep0(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2,
-            b, qw, inv_ddt, n_max, bridge, q_hi):
-    """One vectorised sweep over lanes [0, Le) (model 0: q = x); returns the flag count."""
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _sweep(model, state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1,
+           w2, b, qw, inv_ddt, n_max, bridge, q_hi):
+    """One vectorised sweep over lanes [0, Le) (RNG + fast step + flags); returns the
+    flag count.  Called with a literal model, so the lane loop has no model branch."""
     nflag = 0
     for l in range(Le):
         r, z, slow = ziggurat_fast(state, l)
         raw[l] = r
         x = q[l]
         qo[l] = x
-        xn, xp = _fast_m0(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2)
+        xn, xp = _fast_step(model, x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2)
         a = age[l] + 1
         age[l] = a
         qq = (x - b) * (xn - b) * inv_ddt
@@ -228,41 +169,7 @@ def _sweep0(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin
     return nflag
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _sweep1(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2,
-            b, qw, inv_ddt, n_max, bridge, q_hi):
-    """One vectorised sweep over lanes [0, Le) (model 1: q = y = x^2/2); returns the flag count."""
-    nflag = 0
-    for l in range(Le):
-        r, z, slow = ziggurat_fast(state, l)
-        raw[l] = r
-        x = q[l]
-        qo[l] = x
-        xn, xp = _fast_m1(x, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, w1, w2)
-        a = age[l] + 1
-        age[l] = a
-        qq = (x - b) * (xn - b) * inv_ddt
-        ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
-        fl = (slow | (xn <= b) | (a >= n_max) | (bridge & (qq < QMAX)) | (ww < QMAX)
-              | (max(x, xp) > q_hi))
-        flag[l] = fl
-        nflag += fl
-        q[l] = xn
-    return nflag
-
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
-def _guarded(model, scheme, q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta):
-    if model == 0:
-        if scheme == 0:
-            return _guarded00(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
-        return _guarded01(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
-    if scheme == 0:
-        return _guarded10(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
-    return _guarded11(q, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
-
-
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
               q_hi, out_t, out_cens):
     """Run n_traj trajectories to absorption or censoring; return trajectory-steps done.
@@ -304,11 +211,11 @@ def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
     while active > 0:
         # the vectorised sweep (RNG + step + flags); the model branch sits outside the lane loop
         if model == 0:
-            nflag = _sweep0(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig,
-                            w1, w2, b, qw, inv_ddt, n_max, bridge, q_hi)
+            nflag = _sweep(0, state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt,
+                           sig, w1, w2, b, qw, inv_ddt, n_max, bridge, q_hi)
         else:
-            nflag = _sweep1(state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig,
-                            w1, w2, b, qw, inv_ddt, n_max, bridge, q_hi)
+            nflag = _sweep(1, state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt,
+                           sig, w1, w2, b, qw, inv_ddt, n_max, bridge, q_hi)
         steps += active
         if nflag == 0:
             continue
@@ -320,9 +227,9 @@ def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
                 age[l] = -never
                 continue
             xo_l = qo[l]
-            z = _normal_finish(state, l, raw[l])  # the sweep's z, or its exact tail
-            # the guarded step equals the fast one wherever the guard is inactive
-            xn = _guarded(model, scheme, xo_l, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
+            z = normal_finish(state, l, raw[l])  # the sweep's z, or its exact tail
+            # the guarded step: the fast one (to rounding) wherever the guard is inactive
+            xn = guarded_step(model, scheme, xo_l, z, c5, c3, c2, c1, cm, ito_beta, qmin, dt, sig, theta)
             q[l] = xn
             if (qw - xo_l) * (qw - xn) * inv_ddt < QMAX:
                 # exact reflection for a constant drift over the step (Skorokhod map of

@@ -1,7 +1,8 @@
 """Underdamped (inertial) first-passage kernel: BAOAB splitting, lane-parallel.
 
-Model `underdamped`, the a-coordinate with inertia (NOTES.md: the paper's parameters
-are underdamped), dimensionless with time unit tau0 = gamma a0^2 / U_b, friction 1:
+Model `underdamped`, the a-coordinate with inertia (the paper's parameters are
+underdamped; docs/physics.md "Two inertias: the a-coordinate mass and eq. A4"),
+dimensionless with time unit tau0 = gamma a0^2 / U_b, friction 1:
 
     dx = v dt,    eps dv = -u'(x) dt - v dt + sqrt(2 / beta) dW,    eps = tau_L / tau0
 
@@ -28,24 +29,20 @@ import math
 import numba as nb
 import numpy as np
 
-from ..rng import _normal_finish, normal, took_slow_path, ziggurat_fast
+from ...contact import power_sum
+from ..rng import normal_finish, normal, took_slow_path, ziggurat_fast
+from . import FASTMATH
 from .lanes import IDLE_AGE, compact_lanes, refill_lane
 
-_FM = {"contract", "arcp", "nsz", "afn", "reassoc"}
 
-
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def _force(x, c5, c3, c2, c1, cm, xmin):
-    x = max(x, xmin)
-    ix = 1.0 / x
-    ix2 = ix * ix
-    x2 = x * x
-    du = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
-    d2u = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
+    """(-u'(x), u''(x)) at max(x, xmin), 1/x^2 read as (1/x)^2 (see `power_sum`)."""
+    du, d2u = power_sum.du_d2u_inv(max(x, xmin), c5, c3, c2, c1, cm)
     return -du, d2u
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens):
     """n_traj trajectories to absorption (x <= b) or censoring; returns trajectory-steps."""
     L = state.shape[1]
@@ -115,7 +112,7 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
                 age[l] = -never
                 continue
             if took_slow_path(raw[l]):
-                z = _normal_finish(state, l, raw[l])
+                z = normal_finish(state, l, raw[l])
                 fo, ko = _force(xo[l], c5, c3, c2, c1, cm, xmin)
                 x[l], v[l], fa[l], ka[l] = _step_fk(xo[l], vo[l], fo, ko, z, c5, c3, c2, c1, cm, xmin, hk,
                                                  h2e, theta, hh, cfr, sv, xw)
@@ -135,7 +132,7 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
     return steps
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def step(x, v, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
     """One BAOAB step from (x, v) -> (x, v) (used by AMS)."""
     f, k = _force(x, c5, c3, c2, c1, cm, xmin)
@@ -143,7 +140,7 @@ def step(x, v, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
     return x, v
 
 
-@nb.njit(inline="always", fastmath=_FM, error_model="numpy")
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def _step_fk(x, v, f, k, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, sv, xw):
     """One BAOAB step from (x, v) with the force f = -u'(x) and curvature k = u''(x)
     already known; returns (x, v, f, k) at the new position."""

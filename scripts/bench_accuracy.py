@@ -18,7 +18,7 @@ import time
 
 
 from noisecontact import parse_config
-from noisecontact.langevin import ensemble
+from noisecontact.langevin import ensemble, models
 from noisecontact.methods import get_method
 
 GEOS = {
@@ -44,12 +44,12 @@ def measure(cfg, kdt, n, correct, scheme, seed):
     rows = cfg.grid()
     s, K = float(rows.reduced_load[0]), float(rows.K[0])
     opts = cfg.section("langevin")
-    prob = ensemble.build_problem(cfg.setup, opts, s, K)
+    prob = models.build_problem(cfg.setup, opts, s, K)
     opts = dataclasses.replace(opts, dt=kdt / prob.k_scale * prob.time_unit, crossing_correction=correct,
                                scheme=scheme, target_rel_error=1e-4, max_trajectories=n)
     exact = get_method("mfpt").run(cfg, rows).columns["rate"][0]
     c0 = time.process_time()
-    r = ensemble.run_row(cfg.setup, opts, seed, 0, s, K)
+    r = ensemble.run_langevin_row(cfg.setup, opts, seed, 0, s, K)
     cpu = time.process_time() - c0
     return r["rate"] / exact - 1, 1 / math.sqrt(r["n_events"]), cpu, r["n_steps"]
 

@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 
 from noisecontact import parse_config
-from noisecontact.langevin import ensemble
+from noisecontact.langevin import ensemble, models
 from noisecontact.methods import get_method
 
 CONFIG = """
@@ -95,20 +95,20 @@ def main(argv=None):
     exact = get_method("mfpt").run(cfg, rows).columns["rate"][0]
     setup, opts = cfg.setup, cfg.section("langevin")
     s, K = float(rows.reduced_load[0]), float(rows.K[0])
-    prob = ensemble.build_problem(setup, opts, s, K)
-    dt = ensemble.choose_dt(prob, opts)
+    prob = models.build_problem(setup, opts, s, K)
+    dt = models.choose_dt(prob, opts)
     T_exact = 1.0 / (exact * prob.time_unit)
 
     # warm-up (compiles or loads cached kernels)
     for scheme in ("heun", "euler"):
         o = parse_config(CONFIG.replace("SCHEME", scheme)).section("langevin")
-        ensemble.run_row(setup, o.__class__(**{**o.__dict__, "target_rel_error": 0.3}), 1, 0, s, K)
+        ensemble.run_langevin_row(setup, o.__class__(**{**o.__dict__, "target_rel_error": 0.3}), 1, 0, s, K)
     _numba_np_random(prob.c, prob.q0, prob.b, prob.beta, dt, 2, 1)
 
     for scheme in ("heun", "euler"):
         o = parse_config(CONFIG.replace("SCHEME", scheme)).section("langevin")
         w0, c0 = time.perf_counter(), time.process_time()
-        r = ensemble.run_row(setup, o, cfg.seed, 0, s, K)
+        r = ensemble.run_langevin_row(setup, o, cfg.seed, 0, s, K)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
         rows_out.append((f"ours ({scheme} + bridge)", r["n_steps"] / cpu, wall, r["rate"] / exact - 1,
                          1 / math.sqrt(r["n_events"]), r["n_events"], r["k_dt"]))

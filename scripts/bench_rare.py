@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from noisecontact.config import parse_config  # noqa: E402
-from noisecontact.langevin import ams, ensemble  # noqa: E402
+from noisecontact.langevin import ams, ensemble, models  # noqa: E402
 from noisecontact.rates.mfpt import contact_log_mfpt  # noqa: E402
 
 CFG = """
@@ -44,8 +44,8 @@ langevin: {model: overdamped, target_rel_error: %g}
 def numpy_throughput(cfg, n_walkers=4096, n_steps=400):
     """Steps per second of a plain vectorised NumPy Euler-Maruyama on the same model."""
     rows = cfg.grid()
-    p = ensemble.build_problem(cfg.setup, cfg.section("langevin"), float(rows.reduced_load[0]), float(rows.K[0]))
-    dt = ensemble.choose_dt(p, cfg.section("langevin"))
+    p = models.build_problem(cfg.setup, cfg.section("langevin"), float(rows.reduced_load[0]), float(rows.K[0]))
+    dt = models.choose_dt(p, cfg.section("langevin"))
     c = p.c
     rng = np.random.default_rng(0)
     x = np.full(n_walkers, p.q0)
@@ -68,8 +68,8 @@ def main(argv=None):
     # warm-up (compile / load caches) outside the timings
     w = parse_config(CFG % (5, 0.5))
     wr = w.grid()
-    ams.run_row(w.setup, w.section("langevin"), w.section("ams"), 0, 0, wr.reduced_load[0], wr.K[0])
-    ensemble.run_row(w.setup, w.section("langevin"), 0, 0, wr.reduced_load[0], wr.K[0])
+    ams.run_ams_row(w.setup, w.section("langevin"), w.section("ams"), 0, 0, wr.reduced_load[0], wr.K[0])
+    ensemble.run_langevin_row(w.setup, w.section("langevin"), 0, 0, wr.reduced_load[0], wr.K[0])
     np_rate = numpy_throughput(w)
     bf_rate = None
     rows_out = []
@@ -81,14 +81,14 @@ def main(argv=None):
         exact = -(contact_log_mfpt(setup.landscape, rows.reduced_load, beta, setup.absorb_at)[0]
                   + math.log(setup.time_scale))
         t = time.perf_counter()
-        r = ams.run_row(setup, lo, ao, 1, 0, rows.reduced_load[0], rows.K[0])
+        r = ams.run_ams_row(setup, lo, ao, 1, 0, rows.reduced_load[0], rows.K[0])
         ams_wall = time.perf_counter() - t
-        p = ensemble.build_problem(setup, lo, float(rows.reduced_load[0]), float(rows.K[0]))
-        dt = ensemble.choose_dt(p, lo)
+        p = models.build_problem(setup, lo, float(rows.reduced_load[0]), float(rows.K[0]))
+        dt = models.choose_dt(p, lo)
         bf_pred = p.T_pred / dt * math.ceil(1 / a.target**2)
         if bf_pred <= a.bf_max_steps:
             t = time.perf_counter()
-            b = ensemble.run_row(setup, lo, 1, 0, rows.reduced_load[0], rows.K[0])
+            b = ensemble.run_langevin_row(setup, lo, 1, 0, rows.reduced_load[0], rows.K[0])
             bf_wall = time.perf_counter() - t
             bf_steps = b["n_steps"]
             bf_rate = bf_steps / bf_wall

@@ -84,7 +84,7 @@ def exact(cfg, bkt=None):
         from dataclasses import replace
 
         ref = replace(lopts, target_rel_error=REF_TARGET[(lopts.model, bkt)], max_steps=1e12)
-        b = ensemble.run_row(setup, ref, 7, 0, float(rows.reduced_load[0]), float(rows.K[0]))
+        b = ensemble.run_langevin_row(setup, ref, 7, 0, float(rows.reduced_load[0]), float(rows.K[0]))
         return math.log(b["rate"]), b["rate_stderr"] / b["rate"]
     return _exact(cfg, rows, setup, lopts), 0.0
 
@@ -103,7 +103,7 @@ def one(args):
     case, seed = args
     cfg = make(case)
     rows = cfg.grid()
-    r = ams.run_row(cfg.setup, cfg.section("langevin"), cfg.section("ams"), seed, 0,
+    r = ams.run_ams_row(cfg.setup, cfg.section("langevin"), cfg.section("ams"), seed, 0,
                     float(rows.reduced_load[0]), float(rows.K[0]))
     return (r["log_rate"], r["log_rate_stderr"], r["n_replicas"], r["log_rate_ci_low"], r["log_rate_ci_high"],
             r["n_steps"], r["wall_time"], r["log_rate_stderr_jackknife"])
@@ -114,7 +114,7 @@ def summarise(case, res, ex, level=0.95):
     t_jk = (lr - ex) / se_jk
     t = (lr - ex) / se
     # the interval's own reference law: normal where the idealised floor set the error,
-    # Student t (replicas - 1 dof) where the jackknife did (see ams.run_row)
+    # Student t (replicas - 1 dof) where the jackknife did (see ams.run_ams_row)
     u = np.where(se > se_jk, stats.norm.cdf(t), stats.t.cdf(t, R - 1))
     cover = np.mean((lo <= ex) & (ex <= hi))
     M = len(lr)

@@ -16,7 +16,8 @@
       ci_level: 0.95
       store_waiting_times: true
       friction_length: 1.2e-8    # contact models: m E*/(4 pi sigma0^2 T) in s m (paper: 12 ns m)
-      interpretation: stratonovich   # contact_overdamped: stratonovich (NOTES.md) | ito
+      interpretation: stratonovich   # contact_overdamped: stratonovich | ito
+                                 # (docs/physics.md, "Stratonovich, not Ito")
       rare_events: none          # none | ams: estimate the rate by adaptive multilevel
                                  # splitting (options in the `ams:` section; same as method: ams)
 """
@@ -25,10 +26,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..readers import check_keys, join, read_bool, read_choice, read_float, read_int
 from ..errors import ConfigError
+from ..readers import check_keys, join, read_bool, read_choice, read_float, read_int
+from .models import MODELS, Calculus
 
-MODELS = ("overdamped", "underdamped", "contact", "contact_overdamped")
 SCHEMES = ("heun", "euler")
 
 
@@ -73,7 +74,7 @@ def parse_langevin(raw, path: str = "langevin") -> LangevinOptions:
     d = LangevinOptions()
     kw = {}
     if "model" in raw:
-        kw["model"] = read_choice(raw["model"], join(path, "model"), MODELS)
+        kw["model"] = read_choice(raw["model"], join(path, "model"), tuple(MODELS))
     if "scheme" in raw:
         kw["scheme"] = read_choice(raw["scheme"], join(path, "scheme"), SCHEMES)
     if "dt" in raw:
@@ -112,13 +113,13 @@ def parse_langevin(raw, path: str = "langevin") -> LangevinOptions:
                                            low=0, unit="s m")
     if "interpretation" in raw:
         kw["interpretation"] = read_choice(raw["interpretation"], join(path, "interpretation"),
-                                           ("stratonovich", "ito"))
+                                           tuple(c.value for c in Calculus))
     if "rare_events" in raw:
         kw["rare_events"] = read_choice(raw["rare_events"], join(path, "rare_events"), ("none", "ams"))
     opts = LangevinOptions(**{**d.__dict__, **kw})
-    if opts.interpretation == "ito" and opts.model != "contact_overdamped":
+    if Calculus(opts.interpretation) not in MODELS[opts.model].calculi:
+        takes = [m.name for m in MODELS.values() if Calculus(opts.interpretation) in m.calculi]
         raise ConfigError(join(path, "interpretation"),
-                          "'ito' applies only to model contact_overdamped (the other models have additive noise)")
+                          f"{opts.interpretation!r} applies only to model {' or '.join(takes)} "
+                          "(the other models have additive noise)")
     return opts
-
-

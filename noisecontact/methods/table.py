@@ -34,17 +34,17 @@ def _mfpt_contact() -> Method:
 
 
 def _langevin() -> Method:
-    from ..langevin.method import LANGEVIN
+    from .langevin import LANGEVIN
     return LANGEVIN
 
 
 def _ams() -> Method:
-    from ..langevin.ams import AMS
+    from .ams import AMS
     return AMS
 
 
 def _auto() -> Method:
-    from ..rates.auto import AUTO
+    from .auto import AUTO
     return AUTO
 
 

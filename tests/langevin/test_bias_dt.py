@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from noisecontact.langevin import ensemble
+from noisecontact.langevin import ensemble, models
 from noisecontact.rates.mfpt import contact_log_mfpt
 
 BOUND_AT_KDT_02 = 0.01
@@ -20,10 +20,10 @@ def _run(cfg, kdt, correct, scheme="heun"):
     opts = cfg.section("langevin")
     rows = cfg.grid()
     s, K = float(rows.reduced_load[0]), float(rows.K[0])
-    prob = ensemble.build_problem(cfg.setup, opts, s, K)
+    prob = models.build_problem(cfg.setup, opts, s, K)
     opts = dataclasses.replace(opts, dt=kdt / prob.k_scale * prob.time_unit, crossing_correction=correct,
                                scheme=scheme, target_rel_error=0.02)
-    r = ensemble.run_row(cfg.setup, opts, cfg.seed, 0, s, K)
+    r = ensemble.run_langevin_row(cfg.setup, opts, cfg.seed, 0, s, K)
     ls = cfg.setup.landscape
     beta = ls.energy_scale / cfg.setup.kT_eff(K)
     exact = 1.0 / (np.exp(contact_log_mfpt(ls, np.array([s]), np.array([beta]), 1.0)[0]) * cfg.setup.time_scale)
@@ -42,5 +42,5 @@ def test_crossing_correction_meets_bound_where_plain_monitoring_does_not(config_
 
 def test_euler_with_correction_at_auto_dt(config_factory):
     cfg = config_factory("sphere", loads=(0.5,), barriers=(4,), absorb_at=1.0)
-    dev, se, _ = _run(cfg, ensemble.KDT["euler"], True, scheme="euler")
+    dev, se, _ = _run(cfg, models.KDT["euler"], True, scheme="euler")
     assert abs(dev) < 3 * se + 0.005, dev

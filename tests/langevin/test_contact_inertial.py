@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from noisecontact.langevin.ensemble import build_problem
+from noisecontact.langevin.models import build_problem
 from noisecontact.methods import get_method
 
 

@@ -16,10 +16,10 @@ from rare_helpers import exact_log_rate, make_config
 @pytest.mark.parametrize("bkt", [10.0, 15.0, 20.0, 25.0])
 def test_ams_matches_mfpt_sphere(bkt):
     # seed 2026 (chosen before looking); seed 1 gives a 3.2-sigma low point at 15 kT, the
-    # expected ~1 in 400 tail event of a calibrated error (docs/sections/rare.md)
+    # expected ~1 in 400 tail event of a calibrated error (docs/rare-events.md)
     cfg = make_config(bkt, loads=(0.5,), target=0.1, seed=2026)
     rows = cfg.grid()
-    r = ams.run_row(cfg.setup, cfg.section("langevin"), cfg.section("ams"), cfg.seed, 0,
+    r = ams.run_ams_row(cfg.setup, cfg.section("langevin"), cfg.section("ams"), cfg.seed, 0,
                     rows.reduced_load[0], rows.K[0])
     exact = exact_log_rate(cfg)[0]
     assert r["stop_reason"] == "target"
@@ -36,7 +36,7 @@ def test_ams_other_geometries_and_load():
     for geometry, load in (("flat", 0.5), ("cone", 0.5), ("sphere", 0.8)):
         cfg = make_config(12.0, loads=(load,), target=0.1, geometry=geometry)
         rows = cfg.grid()
-        r = ams.run_row(cfg.setup, cfg.section("langevin"), cfg.section("ams"), cfg.seed, 0,
+        r = ams.run_ams_row(cfg.setup, cfg.section("langevin"), cfg.section("ams"), cfg.seed, 0,
                         rows.reduced_load[0], rows.K[0])
         exact = exact_log_rate(cfg)[0]
         tol = 3 * r["log_rate_stderr"] + 0.005
@@ -47,8 +47,8 @@ def test_ams_is_deterministic_and_row_dependent():
     cfg = make_config(10.0, target=0.2)
     rows = cfg.grid()
     args = (cfg.setup, cfg.section("langevin"), cfg.section("ams"))
-    a = ams.run_row(*args, 5, 3, rows.reduced_load[0], rows.K[0])
-    b = ams.run_row(*args, 5, 3, rows.reduced_load[0], rows.K[0])
-    c = ams.run_row(*args, 5, 4, rows.reduced_load[0], rows.K[0])
+    a = ams.run_ams_row(*args, 5, 3, rows.reduced_load[0], rows.K[0])
+    b = ams.run_ams_row(*args, 5, 3, rows.reduced_load[0], rows.K[0])
+    c = ams.run_ams_row(*args, 5, 4, rows.reduced_load[0], rows.K[0])
     assert a["log_rate"] == b["log_rate"] and a["n_steps"] == b["n_steps"]
     assert a["log_rate"] != c["log_rate"]

@@ -7,7 +7,7 @@ import pytest
 
 from noisecontact.errors import ConfigError
 from noisecontact.methods import get_method
-from noisecontact.rates import auto
+from noisecontact.methods import auto
 
 from rare_helpers import make_config
 
@@ -25,7 +25,7 @@ def test_auto_uses_the_exact_quadrature_for_overdamped():
 def test_auto_picks_brute_force_at_low_and_ams_at_high_barrier():
     cfg = make_config([3.0, 14.0], model="underdamped", tau_L=0.0005, target=0.1, methods="[auto]")
     rows = cfg.grid()
-    names, est = auto.choose(cfg, rows)
+    names, est = auto.choose_methods(cfg, rows)
     assert list(names) == ["langevin", "ams"]
     assert np.all(est > 0)
     res = get_method("auto").run(cfg, rows)
@@ -37,7 +37,7 @@ def test_auto_picks_brute_force_at_low_and_ams_at_high_barrier():
     assert res.columns["log_rate"][1] == am.columns["log_rate"][0]
     assert np.all(np.isfinite(res.columns["log_rate_stderr"]))
     assert np.all(res.columns["log_rate_stderr"] <= 0.1 * 1.2)
-    lines = auto.dry_run_lines(cfg, rows)
+    lines = auto.auto_dry_run_lines(cfg, rows)
     assert any("auto -> ams" in s for s in lines) and any("auto -> langevin" in s for s in lines)
 
 
@@ -51,7 +51,7 @@ def test_auto_on_the_inertial_contact_model():
     cfg = make_config([contact_K(3.0), contact_K(20.0)], model="contact", target=0.15, methods="[auto]",
                       noise="K")
     rows = cfg.grid()
-    names, _ = auto.choose(cfg, rows)
+    names, _ = auto.choose_methods(cfg, rows)
     assert list(names) == ["langevin", "ams"]
     res = get_method("auto").run(cfg, rows)
     am = get_method("ams").run(cfg, rows.take([1]))
@@ -91,7 +91,7 @@ def test_ams_config_errors_name_the_key(aextra, key):
         rows = cfg.grid()
         from noisecontact.langevin import ams
 
-        ams.prepare(cfg.setup, cfg.section("langevin"), cfg.section("ams"), rows.reduced_load[0], rows.K[0])
+        ams.prepare_ams_row(cfg.setup, cfg.section("langevin"), cfg.section("ams"), rows.reduced_load[0], rows.K[0])
     assert key in str(e.value)
 
 

@@ -26,7 +26,7 @@ def test_reported_errors_cover_the_exact_rate():
     lopts, aopts = cfg.section("langevin"), cfg.section("ams")
     t, covered = [], 0
     for seed in range(40):
-        r = ams.run_row(cfg.setup, lopts, aopts, seed, 0, rows.reduced_load[0], rows.K[0])
+        r = ams.run_ams_row(cfg.setup, lopts, aopts, seed, 0, rows.reduced_load[0], rows.K[0])
         t.append((r["log_rate"] - exact) / r["log_rate_stderr"])
         covered += r["log_rate_ci_low"] <= exact <= r["log_rate_ci_high"]
         assert r["log_rate_stderr"] >= r["log_rate_stderr_jackknife"]
@@ -46,12 +46,12 @@ def test_ideal_variance_is_a_lower_bound_and_tight_in_one_dimension():
     cfg = make_config(8.0, target=0.15, aextra="particles: 50, flux_cycles: 100")
     rows = cfg.grid()
     lopts, aopts = cfg.section("langevin"), cfg.section("ams")
-    rs = ams.prepare(cfg.setup, lopts, aopts, float(rows.reduced_load[0]), float(rows.K[0]))
+    rs = ams.prepare_ams_row(cfg.setup, lopts, aopts, float(rows.reduced_load[0]), float(rows.K[0]))
     N, nc = ams.replica_size(rs, aopts)
     lp = []
     for r in range(200):
         ss = np.random.SeedSequence([ams.AMS_ID, 0, r, 99])
-        rep = ams._replica(rs.fam, rs.step, rs.prm, rs.problem.q0, rs.zA, rs.z1, aopts, 1e12, ss, N=N, nc=nc)
+        rep = ams.run_replica(rs, aopts, 1e12, ss, N=N, nc=nc)
         lp.append(rep["log_p"])
     lp = np.array(lp)
     m = lp.max()

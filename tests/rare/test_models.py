@@ -23,8 +23,8 @@ def test_underdamped_matches_brute_force(score):
                       aextra=f"score: {score}")
     rows = cfg.grid()
     lopts = cfg.section("langevin")
-    a = ams.run_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
-    b = ensemble.run_row(cfg.setup, lopts, 2, 0, rows.reduced_load[0], rows.K[0])
+    a = ams.run_ams_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
+    b = ensemble.run_langevin_row(cfg.setup, lopts, 2, 0, rows.reduced_load[0], rows.K[0])
     assert b["n_censored"] == 0 and b["stop_reason"] == "target"
     se = math.hypot(a["log_rate_stderr"], b["rate_stderr"] / b["rate"])
     assert abs(a["log_rate"] - math.log(b["rate"])) <= 3 * se, (a["log_rate"], math.log(b["rate"]), se)
@@ -35,8 +35,8 @@ def test_underdamped_paper_friction_energy_score():
     cfg = make_config(5.0, model="underdamped", target=0.08, tau_L=0.01)
     rows = cfg.grid()
     lopts = cfg.section("langevin")
-    a = ams.run_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
-    b = ensemble.run_row(cfg.setup, lopts, 2, 0, rows.reduced_load[0], rows.K[0])
+    a = ams.run_ams_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
+    b = ensemble.run_langevin_row(cfg.setup, lopts, 2, 0, rows.reduced_load[0], rows.K[0])
     se = math.hypot(a["log_rate_stderr"], b["rate_stderr"] / b["rate"])
     assert abs(a["log_rate"] - math.log(b["rate"])) <= 3 * se, (a["log_rate"], math.log(b["rate"]), se)
 
@@ -46,7 +46,7 @@ def test_contact_overdamped_matches_quadrature(bkt):
     cfg = make_config(contact_K(bkt), model="contact_overdamped", target=0.1, noise="K")
     rows = cfg.grid()
     lopts = cfg.section("langevin")
-    r = ams.run_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
+    r = ams.run_ams_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
     beta_c, tau_c = contact_overdamped_scales(cfg.setup, lopts, rows.K)
     exact = -(contact_overdamped_log_mfpt(cfg.setup.landscape, rows.reduced_load, beta_c,
                                           cfg.setup.absorb_at)[0] + math.log(tau_c))
@@ -63,8 +63,8 @@ def test_contact_inertial_matches_brute_force(bkt, score):
     cfg = make_config(contact_K(bkt), model="contact", target=0.05, noise="K", aextra=f"score: {score}")
     rows = cfg.grid()
     lopts = cfg.section("langevin")
-    a = ams.run_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
-    b = ensemble.run_row(cfg.setup, lopts, 2, 0, rows.reduced_load[0], rows.K[0])
+    a = ams.run_ams_row(cfg.setup, lopts, cfg.section("ams"), 1, 0, rows.reduced_load[0], rows.K[0])
+    b = ensemble.run_langevin_row(cfg.setup, lopts, 2, 0, rows.reduced_load[0], rows.K[0])
     assert b["n_censored"] == 0
     se = math.hypot(a["log_rate_stderr"], b["rate_stderr"] / b["rate"])
     assert abs(a["log_rate"] - math.log(b["rate"])) <= 3 * se, (a["log_rate"], math.log(b["rate"]), se)

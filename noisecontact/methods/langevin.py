@@ -1,14 +1,18 @@
-"""`method: langevin`: Langevin first-passage ensembles, one grid row per work unit."""
+"""`method: langevin`: Langevin first-passage ensembles (the engine is `langevin/`), one
+grid row per work unit; `langevin.rare_events: ams` hands the rows to `method: ams`."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from ..methods import COMMON_COLUMNS, Method, MethodResult, stack_row_values
+from ..langevin.ensemble import run_langevin_row
+from ..langevin.models import build_problem, choose_dt
 from ..rates.common import contact_scales, rate_columns
+from .ams import AMS_COLUMNS, ams_cost, run_ams
+from .base import COMMON_COLUMNS, Method, MethodResult, stack_row_values
 
-EXTRA_COLUMNS = {
+LANGEVIN_EXTRA_COLUMNS = {
     "n_events": "1",
     "n_censored": "1",
     "n_trajectories": "1",
@@ -27,32 +31,25 @@ EXTRA_COLUMNS = {
     "bias_bound": "1",
     "stop_reason": "",
 }
-COLUMNS = {**COMMON_COLUMNS, **EXTRA_COLUMNS}
 # with `rare_events: ams` the langevin group holds the AMS columns instead (units from there)
-from .ams import COLUMNS as _AMS_COLUMNS  # noqa: E402
-
-ALL_COLUMNS = {**COLUMNS, **_AMS_COLUMNS}
+LANGEVIN_COLUMNS = {**COMMON_COLUMNS, **LANGEVIN_EXTRA_COLUMNS, **AMS_COLUMNS}
 _INT = ("n_events", "n_censored", "n_trajectories", "n_steps")
 
 
 def run_langevin(config, rows) -> MethodResult:
-    from .ensemble import run_row
-
     setup = config.setup
     opts = config.section("langevin")
     if opts.rare_events == "ams":  # rare-event splitting on the same steppers
-        from .ams import run_ams
-
         return run_ams(config, rows)
     _du, _beta, _k1, _k2, columns = contact_scales(setup, rows)
-    per_row = [run_row(setup, opts, config.seed, int(i), float(s), float(K))
+    per_row = [run_langevin_row(setup, opts, config.seed, int(i), float(s), float(K))
                for i, s, K in zip(rows.index, rows.reduced_load, rows.K)]
     rate = np.array([r["rate"] for r in per_row])
     with np.errstate(divide="ignore", invalid="ignore"):
         log_rate = np.where(rate > 0, np.log(np.where(rate > 0, rate, 1.0)), np.nan)
     columns.update(rate_columns(log_rate, [r["rate_stderr"] for r in per_row]))
     columns["rate"] = rate
-    columns.update(stack_row_values(per_row, EXTRA_COLUMNS, ints=_INT, strings=("stop_reason",)))
+    columns.update(stack_row_values(per_row, LANGEVIN_EXTRA_COLUMNS, ints=_INT, strings=("stop_reason",)))
     warnings = []
     for i, r in zip(rows.index, per_row):
         if r["n_events"] == 0:
@@ -73,18 +70,11 @@ def run_langevin(config, rows) -> MethodResult:
     return MethodResult(columns, ragged=ragged, warnings=warnings)
 
 
-#: measured trajectory-steps per CPU second of each kernel (scripts/bench_langevin.py)
-_SPEED = {"overdamped": 2.0e8, "contact_overdamped": 1.5e8, "underdamped": 6e7, "contact": 1.2e7}
-
-
-def _cost(config, rows):
-    """Rough CPU seconds per row: steps to the target at the measured kernel speeds."""
-    from .ensemble import build_problem, choose_dt
-
+def langevin_cost(config, rows):
+    """Rough CPU seconds per row: steps to the target at the measured kernel speeds
+    (`LangevinModel.steps_per_cpu_s`)."""
     opts = config.section("langevin")
     if opts.rare_events == "ams":
-        from .ams import _cost as ams_cost
-
         return ams_cost(config, rows)
     out = np.empty(len(rows))
     for j, (s, K) in enumerate(zip(rows.reduced_load, rows.K)):
@@ -92,13 +82,13 @@ def _cost(config, rows):
             p = build_problem(config.setup, opts, float(s), float(K))
             n = min(opts.max_trajectories, 1.0 / opts.target_rel_error**2)
             steps = min(n * p.T_pred / choose_dt(p, opts), opts.max_steps)
-            out[j] = steps / _SPEED.get(p.model, 1e8)
+            out[j] = steps / p.model.steps_per_cpu_s
         except Exception:  # noqa: BLE001 - a cost estimate must never fail a dry run
             out[j] = 1.0
     return out
 
 
-LANGEVIN = (Method("langevin", run_langevin, ALL_COLUMNS, stochastic=True, batch_size=1, cost=_cost,
-                sections=("langevin",),
-                description="Langevin first-passage ensembles (overdamped, underdamped BAOAB, "
-                            "contact A4, contact_overdamped), censored-MLE rate with exact CI"))
+LANGEVIN = Method("langevin", run_langevin, LANGEVIN_COLUMNS, stochastic=True, batch_size=1, cost=langevin_cost,
+                  sections=("langevin",),
+                  description="Langevin first-passage ensembles (overdamped, underdamped BAOAB, "
+                              "contact A4, contact_overdamped), censored-MLE rate with exact CI")

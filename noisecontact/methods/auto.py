@@ -3,20 +3,21 @@
 The model is `langevin.model`; the target is `langevin.target_rel_error` (the `ams:`
 section may override it for AMS).  For each row:
 
-1. the exact quadrature when the model has one: `mfpt` for `overdamped`, `mfpt_contact`
-   for `contact_overdamped` (zero statistical error, ~1e-10 quadrature error, microseconds);
+1. the exact quadrature when the model has one (`LangevinModel.exact_method`: `mfpt` for
+   `overdamped`, `mfpt_contact` for `contact_overdamped`; zero statistical error, ~1e-10
+   quadrature error, microseconds);
 2. otherwise brute-force `langevin` or `ams`, whichever has the smaller estimated CPU time
    for the target: brute force needs ~1/target^2 trajectories of T_pred/dt steps each
    (T_pred: the engine's predicted mean waiting time; its lane-parallel kernel runs
-   ~2e8 steps/CPU-s), AMS ~ polynomial in the barrier (`ams.expected_steps`, scalar
-   kernel, ~2e7 steps/CPU-s).  Brute force is excluded when its estimate exceeds
+   ~2e8 steps/CPU-s), AMS ~ polynomial in the barrier (`langevin.ams.expected_steps`, scalar
+   kernel, ~1e7 steps/CPU-s).  Brute force is excluded when its estimate exceeds
    `langevin.max_steps` (it would stop before the target).
 
 Each row is computed by the chosen method's own `run` on that row alone, so its numbers
 are bit-identical to a sweep naming that method (same seeds: streams are derived from
 the row index).  The bytes column `served_by` records the method of each row, and
 `est_cpu_s` the cost estimate the choice was made on; `sweep --dry-run` prints the
-choice and the estimated cost (`dry_run_lines`).  Waiting-time tables of the rows
+choice and the estimated cost (`auto_dry_run_lines`).  Waiting-time tables of the rows
 served by `langevin` are not stored by `auto` (run `method: langevin` for them).
 """
 from __future__ import annotations
@@ -25,11 +26,22 @@ import math
 
 import numpy as np
 
-from ..methods import COMMON_COLUMNS, Method, MethodResult, get_method
+from ..langevin.models import MODELS, build_problem, choose_dt
+from .ams import AMS, ams_cost
+from .base import COMMON_COLUMNS, Method, MethodResult
+from .langevin import LANGEVIN, langevin_cost
 
-EXACT = {"overdamped": "mfpt", "contact_overdamped": "mfpt_contact"}
 
-EXTRA_COLUMNS = {
+def _serving_methods() -> dict[str, Method]:
+    """The methods auto hands rows to, by name (imported directly, not through the
+    methods table, which lists auto itself)."""
+    from ..rates.contact_mfpt import MFPT_CONTACT
+    from ..rates.mfpt import MFPT
+
+    return {m.name: m for m in (MFPT, MFPT_CONTACT, LANGEVIN, AMS)}
+
+
+AUTO_EXTRA_COLUMNS = {
     "served_by": "",
     "est_cpu_s": "s",
     "log_rate_stderr": "1",
@@ -38,23 +50,20 @@ EXTRA_COLUMNS = {
     "n_steps": "1",
     "wall_time": "s",
 }
-COLUMNS = {**COMMON_COLUMNS, **EXTRA_COLUMNS}
+AUTO_COLUMNS = {**COMMON_COLUMNS, **AUTO_EXTRA_COLUMNS}
 
 
-def choose(config, rows) -> tuple[np.ndarray, np.ndarray]:
+def choose_methods(config, rows) -> tuple[np.ndarray, np.ndarray]:
     """(method name per row (object array of str), estimated CPU-s per row)."""
     lopts = config.section("langevin")
     n = len(rows)
-    exact = EXACT.get(lopts.model)
+    exact = MODELS[lopts.model].exact_method
     if exact is not None:
-        m = get_method(exact)
+        m = _serving_methods()[exact]
         cost = np.broadcast_to(np.asarray(m.cost(config, rows) if m.cost else 1e-4, dtype=float), (n,))
         return np.full(n, exact, dtype=object), np.array(cost, dtype=float)
-    from ..langevin import ams
-    from ..langevin.ensemble import build_problem, choose_dt
-
-    bf = np.asarray(get_method("langevin").cost(config, rows), dtype=float)
-    am = np.asarray(ams._cost(config, rows), dtype=float)
+    bf = np.asarray(langevin_cost(config, rows), dtype=float)
+    am = np.asarray(ams_cost(config, rows), dtype=float)
     over = np.zeros(n, dtype=bool)
     for j, (s, K) in enumerate(zip(rows.reduced_load, rows.K)):
         try:
@@ -69,7 +78,8 @@ def choose(config, rows) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run_auto(config, rows) -> MethodResult:
-    names, est = choose(config, rows)
+    names, est = choose_methods(config, rows)
+    serving = _serving_methods()
     n = len(rows)
     out: dict[str, np.ndarray] = {}
     warnings: list[str] = []
@@ -81,11 +91,11 @@ def run_auto(config, rows) -> MethodResult:
 
     for mname in sorted(set(names)):
         sel = np.flatnonzero(names == mname)
-        res = get_method(mname).run(config, rows.take(sel))
+        res = serving[mname].run(config, rows.take(sel))
         c = res.columns
         for col in COMMON_COLUMNS:
             put(col, sel, c[col])
-        if mname in EXACT.values():
+        if not serving[mname].stochastic:  # an exact quadrature
             put("rate_stderr", sel, 0.0)
             put("log_rate_stderr", sel, 0.0)
             put("rate_ci_low", sel, c["rate"])
@@ -107,13 +117,13 @@ def run_auto(config, rows) -> MethodResult:
     return MethodResult(out, warnings=warnings)
 
 
-def _cost(config, rows):
-    return choose(config, rows)[1]
+def auto_cost(config, rows):
+    return choose_methods(config, rows)[1]
 
 
-def dry_run_lines(config, rows) -> list[str]:
+def auto_dry_run_lines(config, rows) -> list[str]:
     """What `sweep --dry-run` prints under the auto method: the choice and its cost."""
-    names, est = choose(config, rows)
+    names, est = choose_methods(config, rows)
     lines = []
     for m in sorted(set(names)):
         sel = names == m
@@ -126,8 +136,8 @@ def dry_run_lines(config, rows) -> list[str]:
     return lines
 
 
-AUTO = (Method("auto", run_auto, COLUMNS, stochastic=True, batch_size=1, cost=_cost,
-                dry_run_lines=dry_run_lines,
-                sections=("langevin", "ams"),
-                description="per row the cheapest of exact quadrature / brute-force langevin / "
-                            "ams meeting langevin.target_rel_error; column served_by"))
+AUTO = Method("auto", run_auto, AUTO_COLUMNS, stochastic=True, batch_size=1, cost=auto_cost,
+              dry_run_lines=auto_dry_run_lines,
+              sections=("langevin", "ams"),
+              description="per row the cheapest of exact quadrature / brute-force langevin / "
+                          "ams meeting langevin.target_rel_error; column served_by")

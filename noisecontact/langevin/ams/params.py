@@ -27,10 +27,11 @@ SCORE_PROJECTED = 3
 
 
 class AMSParams(NamedTuple):
-    """Step and score parameters of one row, in model units (all floats but `score`,
-    `bridge` and the two coefficient arrays)."""
+    """Step and score parameters of one row, in model units: scalars only (floats, and
+    `score`, `bridge`; the coefficients as tuples of 5 floats), so that the kernels hold
+    no array references in their inner loops."""
 
-    c: np.ndarray  # (5,) coefficients of u(x)
+    c: tuple  # (c5, c3, c2, c1, cm) coefficients of u(x)
     ito_beta: float  # overdamped: Ito drift correction / beta (0 for Stratonovich)
     qmin: float  # floor of q inside the step (0.5 b)
     dt: float
@@ -52,8 +53,12 @@ class AMSParams(NamedTuple):
     x1: float  # energy score: barrier top
     eps: float  # inertial: underdamped tau_L / tau0, contact eps_c
     zb: float  # energy score: position score of the barrier top
-    e: np.ndarray  # (5,) contact: dc/ds (zeros otherwise)
+    e: tuple  # contact: dc/ds as 5 floats (zeros otherwise)
     beta: float  # contact: beta_c
+
+
+def _five(a) -> tuple:
+    return tuple(float(v) for v in np.asarray(a, dtype=float).reshape(5))
 
 
 def choose_score(model: LangevinModel, aopts) -> str:
@@ -73,18 +78,17 @@ def choose_score(model: LangevinModel, aopts) -> str:
 def build_params(problem: LangevinProblem, lopts, dt: float, score: str, landscape, s: float):
     """(AMSParams, overdamped step index 2 * coordinate + heun) of one row."""
     stepper = problem.model.stepper
-    zero5 = np.zeros(5)
-    kw = dict(c=np.array(problem.c, dtype=float), ito_beta=problem.calculus.kernel_flag / problem.beta,
+    kw = dict(c=_five(problem.c), ito_beta=problem.calculus.kernel_flag / problem.beta,
               qmin=0.5 * problem.b, dt=dt, sig=math.sqrt(2.0 * dt / problem.beta), theta=THETA, qw=problem.qw,
               b=problem.b, beta_over_dt=problem.beta / dt,
               bridge=bool(stepper is Stepper.OVERDAMPED and lopts.crossing_correction),
               hk=0.0, h2e=0.0, hh=0.0, cfr=0.0, sv=0.0, vth=0.0, score=SCORE_POSITION, u2=0.0, du=0.0, x1=0.0,
-              eps=float(problem.eps), zb=0.0, e=zero5, beta=0.0)
+              eps=float(problem.eps), zb=0.0, e=(0.0,) * 5, beta=0.0)
     step = 2 * int(problem.model.coordinate) + (1 if lopts.scheme == "heun" else 0)
     if stepper is Stepper.CONTACT:
         e = np.asarray(problem.e, dtype=float)
         mu0 = float(ct.effective_mass(problem.q0, e, problem.eps))
-        kw.update(hh=0.5 * dt, e=np.array(e), beta=problem.beta,
+        kw.update(hh=0.5 * dt, e=_five(e), beta=problem.beta,
                   vth=math.sqrt(mu0 / (problem.beta * problem.q0)))  # Maxwell, local temperature
     if stepper is Stepper.UNDERDAMPED:
         eps = problem.eps

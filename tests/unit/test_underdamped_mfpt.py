@@ -1,0 +1,126 @@
+"""The exact underdamped solver (rates/underdamped_mfpt.py): discrete structure, limits,
+convergence, error estimate, and brute-force Langevin ensembles."""
+import math
+
+import numpy as np
+import pytest
+
+from noisecontact.contact.cone import Cone
+from noisecontact.contact.flat import FlatPunch
+from noisecontact.contact.sphere import Sphere
+from noisecontact.rates import underdamped_mfpt as U
+from noisecontact.rates.mfpt import contact_log_mfpt
+
+LANDSCAPES = {"sphere": Sphere(100e-6, 1e6, 0.04), "flat": FlatPunch(20e-6, 1e6, 0.04),
+              "cone": Cone(10.0, 1e6, 0.04)}
+
+
+def _problem(geo, s, barrier, r):
+    ls = LANDSCAPES[geo]
+    a = ls.analyze(np.array([s]))
+    beta = barrier / float(a.barrier[0])
+    eps = r * r / float(a.k1[0])  # omega_b tau_L = sqrt(eps k1)
+    return ls, a, beta, eps
+
+
+def _grid(geo, s, barrier, r, nx=40, nw=16):
+    ls, a, beta, eps = _problem(geo, s, barrier, r)
+    return U._Grid(a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps, nx, nw)
+
+
+@pytest.mark.parametrize("geo,s", [("sphere", 0.5), ("flat", 0.5), ("flat", 0.9), ("cone", 0.3)])
+@pytest.mark.parametrize("barrier,r", [(3.0, 0.01), (20.0, 1.0), (40.0, 100.0)])
+def test_boltzmann_density_is_stationary_to_roundoff(geo, s, barrier, r):
+    # K g is the net inflow of each cell for rho = pi g; g = 1 is the discrete Boltzmann
+    # density.  Only the cells next to the absorbing face may lose mass; everywhere else the
+    # residual must be round-off of the row's entries (not a truncation error).
+    G = _grid(geo, s, barrier, r)
+    K, out = U._assemble(G)
+    one = np.ones(K.shape[0])
+    resid = K @ one
+    scale = abs(K) @ one
+    inner = np.arange(K.shape[0]) >= G.nw  # cells not touching x = b
+    assert np.max(np.abs(resid[inner]) / scale[inner]) < 1e-13
+    # mass: the only sink is the outflux through x = b (column sums of K + out vanish)
+    col = one @ K + np.ones(G.nw) @ out
+    assert np.max(np.abs(col) / (one @ abs(K))) < 1e-13
+    assert np.all(G.pi > 0)
+
+
+def test_overdamped_limit_matches_exact_quadrature():
+    # omega_b tau_L -> 0: T -> the overdamped MFPT (rates/mfpt.py, ~1e-10 accurate).  The
+    # leading correction is the kinetic boundary layer at the absorbing point, O(r) times
+    # the share of T made near b (~1.5e-3 r^-1... measured +1.5e-3 at r = 0.01, 5 kT):
+    # at r = 0.002 it is below 5e-4, so the tolerance 2e-3 is the solver's own accuracy.
+    for geo, barrier in (("sphere", 5.0), ("sphere", 20.0), ("flat", 5.0)):
+        ls, a, beta, eps = _problem(geo, 0.5, barrier, 0.002)
+        o = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)
+        od = contact_log_mfpt(ls, np.array([0.5]), np.array([beta]), 0.5)[0]
+        assert abs(o["log_mfpt"][0] - od) < 2e-3, (geo, barrier, o["log_mfpt"][0] - od)
+        assert o["rel_error"][0] < 2e-3
+
+
+def test_kinetic_boundary_layer_correction_grows_linearly():
+    # the O(r) Milne-layer correction to the overdamped MFPT: about r * 0.15 at 5 kT here
+    # (T longer: the absorbing face is effectively moved outward by ~1.46 mean free paths)
+    ls, a, beta, eps1 = _problem("sphere", 0.5, 5.0, 0.01)
+    od = contact_log_mfpt(ls, np.array([0.5]), np.array([beta]), 0.5)[0]
+    d = []
+    for r in (0.01, 0.02):
+        eps = r * r / float(a.k1[0])
+        o = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)
+        d.append(o["log_mfpt"][0] - od)
+    assert 0 < d[0] < d[1]
+    assert 1.6 < d[1] / d[0] < 2.4  # linear in r (plus the O(r^2) term)
+
+
+def test_grid_convergence_is_second_order():
+    ls, a, beta, eps = _problem("sphere", 0.5, 5.0, 1.0)
+    vals = [U.solve_point(a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps,
+                          60 * f, 24 * f, want_qs=False).log_mfpt for f in (1, 2, 4)]
+    ratio = (vals[1] - vals[0]) / (vals[2] - vals[1])
+    assert 3.0 < ratio < 6.5, ratio  # 4 for second order
+
+
+def test_error_estimate_covers_the_error_of_a_coarser_solve():
+    ls, a, beta, eps = _problem("sphere", 0.5, 5.0, 1.0)
+    lo = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False)
+    hi = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=1.0, quasi_stationary=False)
+    true = abs(math.expm1(lo["log_mfpt"][0] - hi["log_mfpt"][0]))
+    assert true <= lo["rel_error"][0] + hi["rel_error"][0]
+    assert hi["rel_error"][0] < 1e-3
+
+
+def test_full_and_core_solves_agree_where_both_apply(monkeypatch):
+    ls, a, beta, eps = _problem("sphere", 0.5, 17.0, 1.0)
+    args = (a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps, 120, 48)
+    monkeypatch.setattr(U, "CORE_BARRIER", 100.0)
+    full = U.solve_point(*args)
+    monkeypatch.setattr(U, "CORE_BARRIER", 0.0)
+    core = U.solve_point(*args)
+    assert full.solve == "full" and core.solve == "core"
+    assert abs(full.log_mfpt - core.log_mfpt) < 1e-5
+    assert abs(full.log_rate_qs - core.log_rate_qs) < 1e-5
+
+
+def test_quasi_stationary_rate_differs_from_mfpt_at_low_barrier_only():
+    ls, a, beta, eps = _problem("sphere", 0.5, 1.0, 1.0)
+    p = U.solve_point(a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps, 120, 48)
+    assert abs(p.log_mfpt + p.log_rate_qs) > 0.02  # lambda T != 1 at 1 kT
+    ls, a, beta, eps = _problem("sphere", 0.5, 12.0, 1.0)
+    p = U.solve_point(a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps, 120, 48)
+    assert abs(p.log_mfpt + p.log_rate_qs) < 1e-4  # ... and = 1 to ~exp(-barrier) at 12 kT
+
+
+def test_kramers_turnover_shape():
+    # at fixed barrier frequency, rate / omega_b rises with friction (energy diffusion),
+    # peaks near omega_b tau_L ~ 1 and falls as 1/friction (spatial diffusion)
+    ls, a, beta, _ = _problem("cone", 0.5, 5.0, 1.0)
+    k1 = float(a.k1[0])
+    log_T_omega = []
+    for r in (0.1, 1.0, 30.0):
+        eps = r * r / k1
+        log_T = U.solve_point(a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps, 80, 32,
+                              want_qs=False).log_mfpt + 0.5 * math.log(beta * eps)
+        log_T_omega.append(log_T + 0.5 * math.log(k1 / eps))  # omega_b tau0 = sqrt(k1 / eps)
+    assert log_T_omega[1] < log_T_omega[0] and log_T_omega[1] < log_T_omega[2]

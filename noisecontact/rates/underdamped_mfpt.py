@@ -336,6 +336,49 @@ def _slide_times(G: _Grid, w0: np.ndarray) -> np.ndarray:
     return sol.y[:n, -1]
 
 
+def _nested_dissection(nx: int, nw: int, sep: int = 2, leaf: int = 64) -> np.ndarray:
+    """Nested-dissection order of the cells (index i nw + j) of the nx x nw grid, separators
+    `sep` lines wide (the stencil reaches two cells): LU fill ~N log N instead of the
+    ~N^1.5 of a banded order (measured ~2x faster than SuperLU's COLAMD here)."""
+    out = []
+
+    def block(i0, i1, j0, j1):
+        ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1), indexing="ij")
+        out.append((ii * nw + jj).ravel())
+
+    def rec(i0, i1, j0, j1):
+        ni, nj = i1 - i0, j1 - j0
+        if ni * nj <= leaf or (ni <= 2 * sep + 1 and nj <= 2 * sep + 1):
+            block(i0, i1, j0, j1)
+            return
+        if ni >= nj:
+            m = i0 + ni // 2
+            rec(i0, m, j0, j1)
+            rec(m + sep, i1, j0, j1)
+            block(m, min(m + sep, i1), j0, j1)
+        else:
+            m = j0 + nj // 2
+            rec(i0, i1, j0, m)
+            rec(i0, i1, m + sep, j1)
+            block(i0, i1, m, min(m + sep, j1))
+
+    rec(0, nx, 0, nw)
+    return np.concatenate(out)
+
+
+class _Factor:
+    """Sparse LU of A in a given symmetric order; solve() in the original order."""
+
+    def __init__(self, A, order):
+        self.p = order
+        self.lu = spla.splu(A[order][:, order].tocsc(), permc_spec="NATURAL")
+
+    def solve(self, b):
+        x = np.empty_like(b)
+        x[self.p] = self.lu.solve(b[self.p])
+        return x
+
+
 def _solve(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
     K, out = _assemble(G)
     pi = G.pi
@@ -344,7 +387,7 @@ def _solve(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
     tau = _slide_times(G, w_out[w_out < 0]) if G.x_lo > G.b else None
     if G.barrier <= CORE_BARRIER:
         s = _start_weights(G)
-        lu = spla.splu(S.tocsc(), permc_spec="COLAMD")
+        lu = _Factor(S.tocsr(), _nested_dissection(G.nx, G.nw))
         g = lu.solve(-s / pi)
         mass = float(pi @ g)
         if tau is not None:
@@ -366,7 +409,10 @@ def _solve(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
     Sc = S.tocsc()
     Srr = Sc[free][:, free]
     rhs = -np.asarray(Sc[free][:, core].sum(axis=1)).ravel()
-    lu = spla.splu(Srr.tocsc(), permc_spec="COLAMD")
+    order = _nested_dissection(G.nx, G.nw)
+    where = np.full(S.shape[0], -1)
+    where[free] = np.arange(int(free.sum()))
+    lu = _Factor(Srr.tocsr(), where[order[free[order]]])
     g = np.ones(S.shape[0])
     g[free] = lu.solve(rhs)
     flux_j = out @ g
@@ -402,10 +448,18 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
 
     s: reduced loads, beta = U_b/kT_eff, eps = tau_L/tau0 (arrays broadcast together).
     Returns arrays: log_mfpt = ln(T/tau0) (start x2, Maxwell velocities), log_rate_qs =
-    ln(lambda tau0), rel_error (estimate of |rate/rate_exact - 1| of 1/MFPT: the size of
-    the Richardson correction between the solve and one at half the resolution), and
-    damping_ratio = omega_b tau_L.  The returned values are Richardson-extrapolated
-    (second order) from the two solves.
+    ln(lambda tau0), rel_error and qs_rel_error (error estimates of the rates), and
+    damping_ratio = omega_b tau_L.
+
+    Error estimate and extrapolation: besides the solve at (nx, nw), one at (nx/2, nw) and
+    one at (nx, nw/2); each halving's change over 3 is its second-order Richardson
+    correction, and both are added to the returned values.  Halving the directions
+    separately keeps a coincidental cancellation of the x and w errors (seen with a joint
+    halving at weak friction) from hiding the error.  The estimate is the sum of the two
+    corrections' magnitudes where the convergence was measured to be cleanly second order
+    (omega_b tau_L < 3: successive-halving ratios 3.1-4.6), and the sum of the changes
+    themselves (3x larger) at weaker friction, where convergence in x was seen not to be
+    monotone on these grids.
     """
     s = np.atleast_1d(np.asarray(s, dtype=float))
     beta, eps = (np.broadcast_to(np.asarray(v, dtype=float), s.shape) for v in (beta, eps))
@@ -417,10 +471,11 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
         nx, nw = grid_sizes(float(out["damping_ratio"][k]), resolution)
         shift = 0.5 * math.log(beta[k] * eps[k])  # t / tau0 = sqrt(beta eps) t_a
         pts = [solve_point(c, x1, x2, absorb_at * x1, landscape.x_wall, beta[k], eps[k], n1, n2,
-                           quasi_stationary) for n1, n2 in ((nx // 2, nw // 2), (nx, nw))]
+                           quasi_stationary) for n1, n2 in ((nx, nw), (nx // 2, nw), (nx, nw // 2))]
         for key, err, sign in (("log_mfpt", "rel_error", 1.0), ("log_rate_qs", "qs_rel_error", -1.0)):
-            coarse, fine = (getattr(p, key) for p in pts)
-            corr = (fine - coarse) / 3.0
-            out[key][k] = fine + corr + sign * shift
-            out[err][k] = abs(math.expm1(corr)) if math.isfinite(corr) else math.nan
+            fine, half_x, half_w = (getattr(p, key) for p in pts)
+            cx, cw = (fine - half_x) / 3.0, (fine - half_w) / 3.0
+            out[key][k] = fine + cx + cw + sign * shift
+            safety = 1.0 if out["damping_ratio"][k] < 3.0 else 3.0
+            out[err][k] = math.expm1(safety * (abs(cx) + abs(cw))) if math.isfinite(cx + cw) else math.nan
     return out

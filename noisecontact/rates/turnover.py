@@ -108,3 +108,15 @@ def turnover_log_rate(landscape, s, beta, eps) -> dict:
     log_A = log_depopulation_factor(delta)
     log_rate = log_A + np.log(kappa) + log_tst_rate(landscape, s, beta, eps)
     return {"log_rate": log_rate, "log_A": log_A, "delta": delta, "kappa": kappa, "damping_ratio": r}
+
+
+def contact_turnover_rates(setup, rows) -> dict:
+    """SI columns of `method: kramers_turnover` for grid rows of a contact setup:
+    log_rate (1/s), log_A, delta, kappa, damping_ratio."""
+    ls = setup.landscape
+    s = np.asarray(rows.reduced_load, dtype=float)
+    beta = ls.energy_scale / np.asarray(setup.kT_eff(rows.K), dtype=float)
+    eps = np.full(s.shape, setup.tau_L / setup.time_scale)
+    out = turnover_log_rate(ls, s, beta, eps)
+    out["log_rate"] = out["log_rate"] - math.log(setup.time_scale)
+    return out

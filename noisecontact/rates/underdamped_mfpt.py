@@ -479,3 +479,21 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
             safety = 1.0 if out["damping_ratio"][k] < 3.0 else 3.0
             out[err][k] = math.expm1(safety * (abs(cx) + abs(cw))) if math.isfinite(cx + cw) else math.nan
     return out
+
+
+def contact_underdamped_rates(setup, rows, resolution: float = 1.0, quasi_stationary: bool = True) -> dict:
+    """SI columns of `method: mfpt_underdamped` for grid rows of a contact setup.
+
+    setup: ContactSetup (landscape, m, tau_L, absorb_at, kT_eff); rows: TaskRows
+    (reduced_load, K).  Returns log_rate (1/MFPT, 1/s), log_rate_qs (smallest eigenvalue,
+    1/s), rate_error_estimate and rate_qs_error_estimate (relative), damping_ratio.
+    """
+    ls = setup.landscape
+    s = np.asarray(rows.reduced_load, dtype=float)
+    beta = ls.energy_scale / np.asarray(setup.kT_eff(rows.K), dtype=float)
+    eps = np.full(s.shape, setup.tau_L / setup.time_scale)
+    o = underdamped_log_rates(ls, s, beta, eps, setup.absorb_at, resolution, quasi_stationary)
+    log_tau0 = math.log(setup.time_scale)
+    return {"log_rate": -(o["log_mfpt"] + log_tau0), "log_rate_qs": o["log_rate_qs"] - log_tau0,
+            "rate_error_estimate": o["rel_error"], "rate_qs_error_estimate": o["qs_rel_error"],
+            "damping_ratio": o["damping_ratio"]}

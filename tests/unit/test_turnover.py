@@ -80,3 +80,26 @@ def test_turnover_matches_exact_solver(barrier, r):
     assert ex["rel_error"][0] < 5e-3
     tol = 0.6 / barrier
     assert abs(mm + ex["log_mfpt"][0]) < tol, (mm, -ex["log_mfpt"][0])
+
+
+@pytest.mark.parametrize("geo", ["sphere: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}",
+                                 "flat: {geometry: flat, E_star: 1.0e6, W: 0.04, punch_radius: 20.0e-6}",
+                                 "cone: {geometry: cone, E_star: 1.0e6, W: 0.04, beta_deg: 10}"])
+def test_si_rates_equal_kramers_moderate_where_A_is_one(geo):
+    # an independent check of the TST rate, kappa and the unit conversion: at strong
+    # friction A(Delta) = 1 to round-off and the rate is `kramers_moderate`'s (rates/kramers.py)
+    from noisecontact import parse_config
+    from noisecontact.methods import get_method
+
+    cfg = parse_config(f"""
+contact: {geo.split(': ', 1)[1]}
+particle: {{m: 4.2e-9, tau_L: 1.0e-5}}
+sweep: {{load: {{reduced: [0.3, 0.5]}}, noise: {{barrier_over_kT: [20, 30]}}}}
+method: [kramers_moderate]
+""")
+    rows = cfg.grid()
+    t = T.contact_turnover_rates(cfg.setup, rows)
+    m = get_method("kramers_moderate").run(cfg, rows).columns
+    assert np.all(t["log_A"] == 0.0)
+    np.testing.assert_allclose(t["log_rate"], m["log_rate"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(t["damping_ratio"], m["damping_ratio"], rtol=1e-12)

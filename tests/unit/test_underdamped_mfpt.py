@@ -124,3 +124,48 @@ def test_kramers_turnover_shape():
                               want_qs=False).log_mfpt + 0.5 * math.log(beta * eps)
         log_T_omega.append(log_T + 0.5 * math.log(k1 / eps))  # omega_b tau0 = sqrt(k1 / eps)
     assert log_T_omega[1] < log_T_omega[0] and log_T_omega[1] < log_T_omega[2]
+
+
+def _langevin_config(geo, s, barrier, r):
+    from noisecontact import parse_config
+
+    geos = {"sphere": "{geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}",
+            "flat": "{geometry: flat, E_star: 1.0e6, W: 0.04, punch_radius: 20.0e-6}",
+            "cone": "{geometry: cone, E_star: 1.0e6, W: 0.04, beta_deg: 10}"}
+
+    def cfg(tau_L):
+        return parse_config(f"""
+contact: {geos[geo]}
+particle: {{m: 4.2e-9, tau_L: {tau_L}}}
+sweep: {{load: {{reduced: [{s}]}}, noise: {{barrier_over_kT: [{barrier}]}}}}
+method: [mfpt]
+""")
+
+    ls = cfg(0.01).setup.landscape
+    k1 = float(ls.analyze(np.array([s])).k1[0])
+    omega_b = math.sqrt(k1 * ls.energy_scale / (ls.length_scale**2 * 4.2e-9))
+    return cfg(r / omega_b)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("geo,r", [("sphere", 1.0), ("sphere", 10.0), ("sphere", 100.0), ("cone", 10.0),
+                                   ("flat", 3.0)])
+def test_agrees_with_brute_force_langevin(geo, r):
+    # BAOAB ensembles of the same model (`langevin`, model: underdamped; start x2 with Maxwell
+    # velocities, absorbed at x <= b): within 3 standard errors at 4 kT (its dt bias is
+    # below 0.5% by construction; the exact solver's error is far below the 3% standard error)
+    from noisecontact.langevin import ensemble
+    from noisecontact.langevin.options import parse_langevin
+
+    cfg = _langevin_config(geo, 0.5, 4.0, r)
+    setup = cfg.setup
+    K = float(cfg.grid().K[0])
+    opts = parse_langevin({"model": "underdamped", "target_rel_error": 0.03, "store_waiting_times": False})
+    L = ensemble.run_row(setup, opts, 7, 0, 0.5, K)
+    assert L["stop_reason"] == "target"
+    beta = setup.landscape.energy_scale / float(setup.kT_eff(K))
+    eps = setup.tau_L / setup.time_scale
+    o = U.underdamped_log_rates(setup.landscape, np.array([0.5]), beta, eps, setup.absorb_at,
+                                resolution=0.5, quasi_stationary=False)
+    exact = math.exp(-o["log_mfpt"][0]) / setup.time_scale
+    assert abs(L["rate"] - exact) < 3 * L["rate_stderr"], (L["rate"], L["rate_stderr"], exact)

@@ -115,7 +115,7 @@ def main(argv=None):
                     b = baoab[(geo, r)]
                     # steps per trajectory scale with the MFPT (dt fixed by the landscape)
                     steps = b["steps_per_traj"] * math.exp(rec["log_mfpt_tau0"] - b["log_mfpt_4kT"])
-                    rec.update(baoab_cpu_s_for_1e-3=steps * 1e6 * b["per_step"],
+                    rec.update(baoab_cpu_s_for_1e3=steps * 1e6 * b["per_step"],
                                baoab_measured_at_kT=4.0, baoab_extrapolated=barrier != 4.0)
                 rows.append(rec)
                 print(json.dumps(rec), flush=True)
@@ -125,7 +125,7 @@ def main(argv=None):
     print("|---|---|---|---|---|---|---|---|---|")
     for rec in rows:
         meas = f"{rec['measured_error']:.1e}" if "measured_error" in rec else "-"
-        bao = f"{rec['baoab_cpu_s_for_1e-3']:.2g}" if "baoab_cpu_s_for_1e-3" in rec else "-"
+        bao = f"{rec['baoab_cpu_s_for_1e3']:.2g}" if "baoab_cpu_s_for_1e3" in rec else "-"
         mm = rec["log_rate_turnover_tau0"] + rec["log_mfpt_tau0"]
         print(f"| {rec['geometry']} | {rec['barrier_kT']:g} | {rec['damping_ratio']:g} | {tuple(rec['grid'])} "
               f"| {rec['rate_error_estimate']:.1e} | {meas} | {rec['cpu_s']:.1f} | {bao} | {mm:+.4f} |")

@@ -34,10 +34,14 @@ density rho_B = exp(-phi - w^2/2):
 * the face values of g are upwind-biased quadratic (QUICK, third-order face values):
   little numerical diffusion across energy shells, which is what smears the
   energy-diffusion layer in first-order upwinding; the scheme is second order overall.
-* the grid in x is graded by sqrt(phi'^2 + |phi''|) (energy resolution along the
-  orbit, the thermal width at the barrier), in w by sqrt(1 + w^2) (energy resolution
-  w dw at high speed); the velocity grid has no node at w = 0, so the half-range
-  absorbing condition (no inflow through x = b for w > 0) is imposed exactly.
+* the x-face values blend centred and upwind-biased interpolation by the ratio of the
+  mean free path to the cell (see `_assemble`): the overdamped limit is kept (plain
+  upwinding adds a numerical diffusion that swamps the physical one at strong friction).
+* the grid in x is graded by sqrt(phi'^2 + |phi''|) (energy resolution along the orbit,
+  the thermal width at the barrier) plus one mean free path at the absorbing face (the
+  kinetic boundary layer); the w grid is uniform with no node at w = 0, so the
+  half-range absorbing condition (no inflow through x = b for w > 0) is imposed exactly.
+  The Ornstein-Uhlenbeck conductances make the discrete diffusion constant kT/gamma exact.
 
 Conditioning.  exp(-barrier/kT) makes the absorbing operator nearly singular, and round-off
 in any stored operator leaks mass at a relative rate ~1e-16 x (local rates), which beats
@@ -77,7 +81,6 @@ CORE_DEPTH = 14.0  # kT below the barrier where g = 1 is imposed
 SLIDE_DEPTH = 30.0  # kT below the barrier top where the grid may stop (deterministic slide beyond)
 X_MARGIN = 22.0  # kT above max(barrier, 0) where the x-domain ends (sphere, cone)
 W_MARGIN = 12.0  # kT of kinetic energy above the barrier energy at the grid's w edge
-W_GRADE = 1e9  # w-grid density sqrt(1 + (w / W_GRADE)^2)
 
 _SQRT2PI = math.sqrt(2.0 * math.pi)
 _GL_T, _GL_W = np.polynomial.legendre.leggauss(8)
@@ -174,7 +177,8 @@ class _Grid:
             return base(x) + layer / (mfp * (1.0 + ((x - self.x_lo) / mfp) ** 2))
 
         self.xe = _graded_edges(self.x_lo, self.x_hi, xdens, nx)
-        half = _graded_edges(0.0, self.W, lambda w: np.sqrt(1.0 + (w / W_GRADE) ** 2), nw // 2)
+        # uniform in w: grading toward high speed (energy shells) was measured to be worse
+        half = np.linspace(0.0, self.W, nw // 2 + 1)
         self.we = np.concatenate([-half[::-1], half[1:]])
         self.nx, self.nw = nx, 2 * (nw // 2)
         self.xc = 0.5 * (self.xe[1:] + self.xe[:-1])
@@ -392,6 +396,9 @@ def _solve(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
         mass = float(pi @ g)
         if tau is not None:
             mass += float((out @ g)[w_out < 0] @ tau)
+        if not mass > 0:
+            raise FloatingPointError(f"underdamped MFPT solve gave a non-positive mass {mass!r} on the "
+                                     f"{G.nx} x {G.nw} grid; raise the resolution")
         log_T = math.log(mass)
         log_qs = math.nan
         if want_qs:
@@ -420,6 +427,9 @@ def _solve(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
     Z = float(pi @ g)
     if tau is not None:
         Z += float(flux_j[w_out < 0] @ tau)
+    if not (F > 0 and Z > 0):
+        raise FloatingPointError(f"underdamped core solve gave flux {F!r}, population {Z!r} on the "
+                                 f"{G.nx} x {G.nw} grid; raise the resolution")
     log_rate = math.log(F) - math.log(Z)
     return UnderdampedPoint(-log_rate, log_rate, G.nx, G.nw, "core")
 
@@ -436,7 +446,7 @@ def grid_sizes(damping_ratio: float, resolution: float = 1.0) -> tuple[int, int]
     if damping_ratio < 0.3:
         nx, nw = 960, 48
     elif damping_ratio < 3.0:
-        nx, nw = 480, 96
+        nx, nw = 480, 112
     else:
         nx, nw = 240, 192
     return 4 * round(nx * resolution / 4), 4 * round(nw * resolution / 4)

@@ -88,7 +88,7 @@ def test_error_estimate_covers_the_error_of_a_coarser_solve():
     hi = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=1.0, quasi_stationary=False)
     true = abs(math.expm1(lo["log_mfpt"][0] - hi["log_mfpt"][0]))
     assert true <= lo["rel_error"][0] + hi["rel_error"][0]
-    assert hi["rel_error"][0] < 1e-3
+    assert hi["rel_error"][0] < 1e-3  # the default resolution meets the target here
 
 
 def test_full_and_core_solves_agree_where_both_apply(monkeypatch):

@@ -76,6 +76,7 @@ from scipy.special import ndtr
 
 from ..contact.base import reduced_curvature, reduced_energy, reduced_force
 
+WEAK_FRICTION = 3.0  # omega_b tau_L from which the fine solve is not extrapolated
 CORE_BARRIER = 16.0  # above this barrier (kT) the core solve is used
 CORE_DEPTH = 14.0  # kT below the barrier where g = 1 is imposed
 SLIDE_DEPTH = 30.0  # kT below the barrier top where the grid may stop (deterministic slide beyond)
@@ -108,12 +109,19 @@ def _lagrange(nodes, t):
     return w
 
 
-def _graded_edges(lo, hi, density, n, samples=6000):
-    """n cells on [lo, hi] with equal integrals of density(x) each."""
+def _graded_edges(lo, hi, density, n, samples=20001):
+    """n cells on [lo, hi] with equal integrals of density(x) each.
+
+    The map from the uniform index to x must be smooth: a piecewise-linear inverse (or a
+    density with kinks) makes the cell-size ratio jump, and the quadratic face
+    interpolation then errs at first order with an erratic dependence on n (seen at weak
+    friction).  Hence a smooth density and a monotone cubic (PCHIP) inverse."""
+    from scipy.interpolate import PchipInterpolator
+
     x = np.linspace(lo, hi, samples)
     d = density(x)
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (d[1:] + d[:-1]) * np.diff(x))])
-    edges = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, x)
+    edges = PchipInterpolator(cum, x)(np.linspace(0.0, cum[-1], n + 1))
     edges[0], edges[-1] = lo, hi
     return edges
 
@@ -164,7 +172,8 @@ class _Grid:
         scale = 1.0 / (self.x_hi - self.x_lo) ** 2
 
         def base(x):
-            return np.sqrt(self.dphi(x) ** 2 + np.abs(self.d2phi(x)) + 25.0 * scale)
+            # ~ |phi'| + sqrt|phi''|, without the kinks of an absolute value
+            return (self.dphi(x) ** 4 + self.d2phi(x) ** 2 + (25.0 * scale) ** 2) ** 0.25
 
         # the kinetic (Milne) boundary layer at the absorbing face: one mean free path
         # 1/gamma thick; 10% of the cells go there when it is thin
@@ -445,7 +454,7 @@ def grid_sizes(damping_ratio: float, resolution: float = 1.0) -> tuple[int, int]
     speed); measured in scripts/bench_underdamped.py."""
     if damping_ratio < 0.3:
         nx, nw = 960, 48
-    elif damping_ratio < 3.0:
+    elif damping_ratio < WEAK_FRICTION:
         nx, nw = 480, 112
     else:
         nx, nw = 240, 192
@@ -461,15 +470,19 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     ln(lambda tau0), rel_error and qs_rel_error (error estimates of the rates), and
     damping_ratio = omega_b tau_L.
 
-    Error estimate and extrapolation: besides the solve at (nx, nw), one at (nx/2, nw) and
-    one at (nx, nw/2); each halving's change over 3 is its second-order Richardson
-    correction, and both are added to the returned values.  Halving the directions
-    separately keeps a coincidental cancellation of the x and w errors (seen with a joint
-    halving at weak friction) from hiding the error.  The estimate is the sum of the two
-    corrections' magnitudes where the convergence was measured to be cleanly second order
-    (omega_b tau_L < 3: successive-halving ratios 3.1-4.6), and the sum of the changes
-    themselves (3x larger) at weaker friction, where convergence in x was seen not to be
-    monotone on these grids.
+    Error estimate and extrapolation: besides the solve f at (nx, nw), solves hx at
+    (nx/2, nw), hw at (nx, nw/2) and j at (nx/2, nw/2).  The second-order Richardson
+    corrections (f - hx)/3 and (f - hw)/3 are added to the returned values (the directions
+    separately: a joint halving alone can hide the error by a coincidental cancellation of
+    the x and w errors, seen at weak friction).  For errors additive in the two directions,
+    j = hx + hw - f; the mismatch |j - (hx + hw - f)| measures what the extrapolation
+    leaves (higher-order and mixed terms, at the coarser level, so it overstates them at
+    the fine one) and is the estimate, floored at a tenth of the corrections' sum.
+
+    At weak friction (omega_b tau_L >= WEAK_FRICTION) the x-convergence was measured not
+    to be monotone on affordable grids (errors ~1e-3 that change sign with nx): there the
+    fine solve is returned unextrapolated and the estimate is the sum of the two halvings'
+    full changes (three times the second-order estimate of the fine solve's error).
     """
     s = np.atleast_1d(np.asarray(s, dtype=float))
     beta, eps = (np.broadcast_to(np.asarray(v, dtype=float), s.shape) for v in (beta, eps))
@@ -480,14 +493,21 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
         c, x1, x2 = a.coeffs[k], float(a.x1[k]), float(a.x2[k])
         nx, nw = grid_sizes(float(out["damping_ratio"][k]), resolution)
         shift = 0.5 * math.log(beta[k] * eps[k])  # t / tau0 = sqrt(beta eps) t_a
+        weak = out["damping_ratio"][k] >= WEAK_FRICTION
+        sizes = ((nx, nw), (nx // 2, nw), (nx, nw // 2)) + (() if weak else ((nx // 2, nw // 2),))
         pts = [solve_point(c, x1, x2, absorb_at * x1, landscape.x_wall, beta[k], eps[k], n1, n2,
-                           quasi_stationary) for n1, n2 in ((nx, nw), (nx // 2, nw), (nx, nw // 2))]
+                           quasi_stationary) for n1, n2 in sizes]
         for key, err, sign in (("log_mfpt", "rel_error", 1.0), ("log_rate_qs", "qs_rel_error", -1.0)):
-            fine, half_x, half_w = (getattr(p, key) for p in pts)
-            cx, cw = (fine - half_x) / 3.0, (fine - half_w) / 3.0
-            out[key][k] = fine + cx + cw + sign * shift
-            safety = 1.0 if out["damping_ratio"][k] < 3.0 else 3.0
-            out[err][k] = math.expm1(safety * (abs(cx) + abs(cw))) if math.isfinite(cx + cw) else math.nan
+            vals = [getattr(p, key) for p in pts]
+            fine, half_x, half_w = vals[:3]
+            if weak:
+                out[key][k] = fine + sign * shift
+                left = abs(fine - half_x) + abs(fine - half_w)
+            else:
+                cx, cw = (fine - half_x) / 3.0, (fine - half_w) / 3.0
+                out[key][k] = fine + cx + cw + sign * shift
+                left = max(abs(vals[3] - (half_x + half_w - fine)), 0.1 * (abs(cx) + abs(cw)))
+            out[err][k] = math.expm1(left) if math.isfinite(left) else math.nan
     return out
 
 

@@ -77,11 +77,20 @@ def main(argv=None):
     ap.add_argument("--baoab", action="store_true", help="time brute-force BAOAB (4 kT runs)")
     ap.add_argument("--baoab-target", type=float, default=0.05)
     ap.add_argument("--json", default="bench_underdamped.json")
+    ap.add_argument("--geometries", help="comma-separated subset, e.g. flat,cone")
+    ap.add_argument("--barriers", help="comma-separated barriers in kT")
+    ap.add_argument("--ratios", help="comma-separated omega_b tau_L")
     args = ap.parse_args(argv)
     if args.full:
         geos, barriers, ratios = ("sphere", "flat", "cone"), (1.0, 5.0, 20.0, 40.0), (0.01, 0.1, 1.0, 10.0, 100.0)
     else:
         geos, barriers, ratios = ("sphere",), (5.0, 20.0), (0.01, 1.0, 100.0)
+    if args.geometries:
+        geos = tuple(args.geometries.split(","))
+    if args.barriers:
+        barriers = tuple(float(v) for v in args.barriers.split(","))
+    if args.ratios:
+        ratios = tuple(float(v) for v in args.ratios.split(","))
     s = 0.5
     rows = []
     baoab = {}

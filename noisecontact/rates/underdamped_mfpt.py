@@ -62,7 +62,25 @@ there are followed to b along the damped deterministic trajectory (their return 
 SLIDE_DEPTH kT against the force: probability ~exp(-SLIDE_DEPTH); neglecting the noise on
 the slide errs by ~phi''/phi'^2 of the slide time).
 
-Accuracy: see `underdamped_log_rates` and scripts/bench_underdamped.py.
+Strong-friction limit.  As omega_b tau_L -> 0 the MFPT tends to the overdamped quadrature
+(rates/mfpt.py), but the leading correction is O(omega_b tau_L), not O((omega_b tau_L)^2):
+a kinetic (Milne) layer one mean free path thick at the absorbing point moves it outward
+by ~1.46 mean free paths (measured +1.45e-3 in ln T at omega_b tau_L = 0.01, sphere,
+P/Pc = 0.5, 5 kT, linear in omega_b tau_L; tests/unit/test_underdamped_mfpt.py).
+
+Accuracy (rate error estimate `rel_error`, checked against solves at 1.5x resolution in
+scripts/bench_underdamped.py; CPU seconds per point on one core at the default
+resolution):
+* omega_b tau_L <= ~1, 1-40 kT, sphere, flat punch, cone: estimate <= ~1e-4 (measured
+  errors a few 1e-6), 4-10 CPU s: the 1e-3 target is met.
+* omega_b tau_L ~ 10-100 (weak friction): the energy-diffusion layer along the barrier
+  orbit is a thin curved band in (x, w) that a tensor grid resolves slowly (at 20 kT,
+  omega_b tau_L = 100 the cells are ~0.3-0.5 kT of energy wide for a layer ~1 kT wide).
+  Measured: ~1e-3 at 5 kT (estimate 1.3e-2: the estimate is deliberately conservative
+  there), ~1e-2 at 20 kT and omega_b tau_L = 10, and ~5-10% at 20-40 kT and 100: the 1e-3
+  target is NOT met there.  Energy-adapted coordinates (cells bounded by energy levels,
+  along which the Hamiltonian flux of the Boltzmann density is exactly constant) are the
+  way forward; not done.
 """
 from __future__ import annotations
 

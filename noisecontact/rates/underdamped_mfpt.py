@@ -545,3 +545,10 @@ def contact_underdamped_rates(setup, rows, resolution: float = 1.0, quasi_statio
     return {"log_rate": -(o["log_mfpt"] + log_tau0), "log_rate_qs": o["log_rate_qs"] - log_tau0,
             "rate_error_estimate": o["rel_error"], "rate_qs_error_estimate": o["qs_rel_error"],
             "damping_ratio": o["damping_ratio"]}
+
+
+def underdamped_cpu_seconds(damping_ratio) -> np.ndarray:
+    """CPU seconds per grid row at resolution 1 (for `cost`): measured 4-10 s for
+    omega_b tau_L < 3 (four solves) and 3-6 s above (three), scripts/bench_underdamped.py."""
+    r = np.asarray(damping_ratio, dtype=float)
+    return np.where(r < WEAK_FRICTION, 8.0, 6.0)

@@ -49,10 +49,9 @@ def log_depopulation_factor(delta) -> np.ndarray:
 def barrier_orbit_action(landscape, s) -> np.ndarray:
     """I(s) = closed integral of sqrt(2 (u1 - u(x))) dx over the barrier-energy orbit in the well.
 
-    Turning point x_t > x2 where u(x_t) = u1 (the punch wall where the orbit hits it first).
-    The integrand has square-root zeros at both ends: x = x1 + (x_t - x1) (1 - cos t)/2 takes
-    them out (the integrand in t is smooth up to the barrier top's simple zero of u1 - u ...
-    which is a double zero: sqrt gives |x - x1|, smooth)."""
+    Turning point x_t > x2 where u(x_t) = u1 (the punch wall, where the orbit bounces).
+    At x1 the kinetic energy has a double zero (sqrt gives |x - x1|, smooth); at x_t a simple
+    one (a square-root endpoint), which x = x1 + (x_t - x1)(1 - cos t)/2 makes smooth."""
     s = np.atleast_1d(np.asarray(s, dtype=float))
     out = np.empty(s.shape)
     for k, sk in enumerate(s.ravel()):

@@ -49,9 +49,9 @@ def test_boltzmann_density_is_stationary_to_roundoff(geo, s, barrier, r):
 
 def test_overdamped_limit_matches_exact_quadrature():
     # omega_b tau_L -> 0: T -> the overdamped MFPT (rates/mfpt.py, ~1e-10 accurate).  The
-    # leading correction is the kinetic boundary layer at the absorbing point, O(r) times
-    # the share of T made near b (~1.5e-3 r^-1... measured +1.5e-3 at r = 0.01, 5 kT):
-    # at r = 0.002 it is below 5e-4, so the tolerance 2e-3 is the solver's own accuracy.
+    # leading correction is the kinetic boundary layer at the absorbing point, O(r) (measured
+    # +1.45e-3 in ln T at r = 0.01, 5 kT, i.e. ~0.15 r): at r = 0.002 it is below 5e-4, so
+    # the tolerance 2e-3 is mostly the solver's own accuracy budget.
     for geo, barrier in (("sphere", 5.0), ("sphere", 20.0), ("flat", 5.0)):
         ls, a, beta, eps = _problem(geo, 0.5, barrier, 0.002)
         o = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)

@@ -21,7 +21,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.methods import TaskRows, get_method  # noqa: E402
-from noisecontact.rates.mfpt import nested_quad_log_mfpt  # noqa: E402
+from noisecontact.testing import nested_quad_log_mfpt  # noqa: E402
 
 CONFIG = """
 contact: {{geometry: {geometry}, E_star: 1.0e6, W: 0.04, {extra}}}

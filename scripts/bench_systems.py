@@ -28,9 +28,10 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from noisecontact.config import parse_config  # noqa: E402
-from noisecontact.rates.drift import direct_log_J, log_J  # noqa: E402
+from noisecontact.rates.drift import log_J  # noqa: E402
 from noisecontact.rates.fibrils import bundle_log_rates, sample_rupture_times  # noqa: E402
 from noisecontact.systems.rolling_kernel import advance, lane_states  # noqa: E402
+from noisecontact.testing import direct_log_J  # noqa: E402
 
 
 def cpu(fn, min_time=0.5):

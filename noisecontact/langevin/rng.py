@@ -186,23 +186,3 @@ def normal_block(s, z, raw):
             if took_slow_path(raw[l]):
                 z[l] = _normal_finish(s, l, raw[l])
     return nbad
-
-
-@nb.njit(cache=True)
-def fill_normals(s, out):
-    """out[l, j] for lanes l: exact N(0,1) via `normal` (scalar path; for tests)."""
-    L, n = out.shape
-    for l in range(L):
-        for j in range(n):
-            out[l, j] = normal(s, l)
-
-
-@nb.njit(cache=True)
-def fill_normals_block(s, out):
-    """out[j, l]: successive `normal_block` calls (the engine's path; for tests)."""
-    n, L = out.shape
-    z = np.empty(L)
-    raw = np.empty(L, dtype=np.uint64)
-    for j in range(n):
-        normal_block(s, z, raw)
-        out[j, :] = z

@@ -175,20 +175,6 @@ def log_J(b, f) -> np.ndarray:
     return out.reshape(shape)
 
 
-def direct_log_J(b: float, f: float, nx: int = 4000, ny: int = 200) -> float:
-    """log J(b, f) from the original double integral, brute force: an independent
-    reference for tests and benchmarks only.  Trapezoid in x (periodic, so spectrally
-    accurate) times 20-point Gauss-Legendre on ny panels in y."""
-    x = np.arange(nx) / nx
-    gy, gw = np.polynomial.legendre.leggauss(20)
-    e = np.linspace(0, 1, ny + 1)
-    y = ((e[:-1, None] + e[1:, None]) / 2 + (e[1:, None] - e[:-1, None]) / 2 * gy).ravel()
-    w = ((e[1:, None] - e[:-1, None]) / 2 * gw).ravel()
-    ex = 0.5 * b * (np.sin(2 * np.pi * x[:, None]) - np.sin(2 * np.pi * (x[:, None] - y[None, :]))) - f * y
-    mx = ex.max()
-    return mx + np.log(np.sum(np.exp(ex - mx) * w[None, :]) / nx)
-
-
 def _log_one_minus_exp(f):
     """log(1 - e^{-f}) for f > 0, accurate for tiny and huge f."""
     f = np.asarray(f, dtype=float)

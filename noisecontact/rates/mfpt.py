@@ -232,36 +232,6 @@ def contact_log_mfpt(landscape, s, beta, absorb_at: float) -> np.ndarray:
     return log_T
 
 
-def nested_quad_log_mfpt(landscape, s: float, beta: float, absorb_at: float, tol: float = 1e-11) -> float:
-    """log(T / tau0) by nested adaptive Gauss-Kronrod (scipy.integrate.quad): slow, an
-    independent reference for tests and benchmarks only.
-
-    T = beta int_b^x2 dy int_y^R dz exp(beta (u(y) - u(z))), scaled by exp(-beta dU).
-    Unreliable where the well is a wall and the barrier almost touches it (flat punch,
-    1 - s < ~1e-2), where quad's extrapolation fails.
-    """
-    from scipy import integrate
-
-    c = [float(v) for v in landscape.coefficients(np.array(s))]
-    eq = landscape.equilibria(np.array(s))
-    x1, x2 = float(eq.x1), float(eq.x2)
-
-    def u(x):
-        return c[0] * x**5 + c[1] * x**3 + c[2] * x**2 + c[3] * x + c[4] / x
-
-    du = u(x1) - u(x2)
-    R = landscape.x_wall if math.isfinite(landscape.x_wall) else x2 + 3.0
-
-    def inner(y):
-        pts = [p for p in (x1, x2) if y < p < R]
-        uy = u(y)
-        return integrate.quad(lambda z: math.exp(beta * (uy - u(z) - du)), y, R, points=pts or None,
-                              epsabs=0, epsrel=tol, limit=200)[0]
-
-    outer = integrate.quad(inner, absorb_at * x1, x2, points=[x1], epsabs=0, epsrel=tol, limit=200)[0]
-    return math.log(beta * outer) + beta * du
-
-
 def run_mfpt(config, rows) -> MethodResult:
     setup = config.setup
     du, beta, _k1, _k2, columns = contact_scales(setup, rows)

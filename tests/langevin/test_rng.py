@@ -3,12 +3,13 @@ import numpy as np
 from scipy import stats
 
 from noisecontact.langevin import rng
+from noisecontact.testing import fill_normals, fill_normals_block
 
 
 def test_gaussian_is_exact_in_bulk_and_tails():
     st = rng.seed_lanes(np.random.SeedSequence([11, 0]), 256)
     out = np.empty((4000, 256))  # 1.02 M draws through the engine's block path
-    rng.fill_normals_block(st, out)
+    fill_normals_block(st, out)
     z = out.ravel()
     n = z.size
     # KS against N(0,1): with 1e6 draws a biased ziggurat (e.g. a wrong layer table) fails
@@ -27,9 +28,9 @@ def test_block_path_equals_scalar_path():
     a = rng.seed_lanes(np.random.SeedSequence(5), 16)
     b = a.copy()
     o1 = np.empty((3000, 16))
-    rng.fill_normals_block(a, o1)
+    fill_normals_block(a, o1)
     o2 = np.empty((16, 3000))
-    rng.fill_normals(b, o2)
+    fill_normals(b, o2)
     assert np.array_equal(o1.T, o2)
     assert np.array_equal(a, b)
 

@@ -4,8 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from noisecontact.rates.drift import (direct_log_J, drift_exact, drift_mobility, kramers_drift,
-                                      log_drift_exact, log_drift_mobility, log_J)
+from noisecontact.rates.drift import (drift_exact, drift_mobility, kramers_drift, log_drift_exact,
+                                      log_drift_mobility, log_J)
+from noisecontact.testing import direct_log_J
 
 LAM, UB, M, TAU = 50e-6, 0.06e-12, 4.2e-9, 1e-3
 FC = math.pi * UB / LAM

@@ -8,7 +8,8 @@ from scipy import integrate
 from noisecontact.config import parse_config
 from noisecontact.contact import Cone, FlatPunch, Sphere
 from noisecontact.methods import get_method
-from noisecontact.rates.mfpt import contact_log_mfpt, nested_quad_log_mfpt
+from noisecontact.rates.mfpt import contact_log_mfpt
+from noisecontact.testing import nested_quad_log_mfpt
 
 GEOMS = {
     "sphere": Sphere(100e-6, 1e6, 0.04),

@@ -17,27 +17,16 @@ import math
 import time
 
 
-from noisecontact import parse_config
 from noisecontact.langevin import ensemble
 from noisecontact.methods import get_method
+from noisecontact.testing import build_config
 
-GEOS = {
-    "sphere": "{geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}",
-    "flat": "{geometry: flat, E_star: 1.0e6, W: 0.04, punch_radius: 20.0e-6}",
-    "cone": "{geometry: cone, E_star: 1.0e6, W: 0.04, beta_deg: 10}",
-}
+GEOS = ("sphere", "flat", "cone")
 
 
 def _config(geo, absorb_at, bkt=4.0, s=0.5):
-    return parse_config(f"""
-contact: {GEOS[geo]}
-particle: {{m: 4.2e-9, tau_L: 0.01}}
-sweep: {{load: {{reduced: [{s}]}}, noise: {{barrier_over_kT: [{bkt}]}}}}
-method: [mfpt, langevin]
-absorb_at: {absorb_at}
-langevin: {{store_waiting_times: false}}
-seed: 11
-""")
+    return build_config(geo, load=[s], noise={"barrier_over_kT": [bkt]}, method=["mfpt", "langevin"],
+                        absorb_at=absorb_at, langevin={"store_waiting_times": False}, seed=11)
 
 
 def measure(cfg, kdt, n, correct, scheme, seed):

@@ -19,17 +19,14 @@ import numpy as np
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.methods import TaskRows, get_method  # noqa: E402
-from noisecontact.testing import nested_quad_log_mfpt  # noqa: E402
+from noisecontact.testing import build_config, nested_quad_log_mfpt  # noqa: E402
 
-CONFIG = """
-contact: {{geometry: {geometry}, E_star: 1.0e6, W: 0.04, {extra}}}
-particle: {{m: 4.2e-9, tau_L: 0.01}}
-sweep: {{load: {{reduced: [0.5]}}, noise: {{barrier_over_kT: [5]}}}}
-method: [kramers, mfpt]
-"""
-EXTRA = {"sphere": "R: 100.0e-6", "flat": "punch_radius: 20.0e-6", "cone": "beta_deg: 10.0"}
+
+
+def bench_config(geometry: str):
+    """The geometry's test contact (testing.GEOMETRIES) at P/Pc = 0.5, barrier 5 kT."""
+    return build_config(geometry, load=[0.5], noise={"barrier_over_kT": [5]}, method=["kramers", "mfpt"])
 
 
 def rows_for(cfg, n, rng):
@@ -84,7 +81,7 @@ def main():
     warnings.filterwarnings("ignore")
     print(f"{'method':<8} {'geometry':<7} {'ours pts/s':>12} {'baseline':<22} {'base pts/s':>11} {'ratio':>8}  accuracy")
     for geometry in ("sphere", "flat", "cone"):
-        cfg = parse_config(CONFIG.format(geometry=geometry, extra=EXTRA[geometry]))
+        cfg = bench_config(geometry)
         rows = rows_for(cfg, args.points, rng)
         kr = get_method("kramers")
         kr.run(cfg, rows.take(slice(0, 100)))  # compile / warm up
@@ -98,7 +95,7 @@ def main():
             line += f"{'-':<22} {'-':>11} {'-':>8}"
         print(line, flush=True)
     for geometry in ("sphere", "flat", "cone"):
-        cfg = parse_config(CONFIG.format(geometry=geometry, extra=EXTRA[geometry]))
+        cfg = bench_config(geometry)
         rows = rows_for(cfg, args.mfpt_points, rng)
         mf = get_method("mfpt")
         mf.run(cfg, rows.take(slice(0, 10)))

@@ -25,15 +25,15 @@ import numpy as np
 from noisecontact import parse_config
 from noisecontact.langevin import ensemble
 from noisecontact.methods import get_method
+from noisecontact.testing import config_yaml
 
-CONFIG = """
-contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-particle: {m: 4.2e-9, tau_L: 0.01}
-sweep: {load: {reduced: [0.5]}, noise: {barrier_over_kT: [4]}}
-method: [mfpt, langevin]
-langevin: {target_rel_error: 0.01, store_waiting_times: false, scheme: SCHEME}
-seed: 2026
-"""
+
+
+def bench_config(scheme: str):
+    """The benchmark's row: the paper's sphere at P/Pc = 0.5, barrier 4 kT, this scheme."""
+    return parse_config(config_yaml(load=[0.5], noise={"barrier_over_kT": [4]}, method=["mfpt", "langevin"],
+                                    langevin={"target_rel_error": 0.01, "store_waiting_times": False,
+                                              "scheme": scheme}, seed=2026))
 
 
 def numpy_em(c, x0, b, beta, dt, n, seed):
@@ -90,7 +90,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     rows_out = []
-    cfg = parse_config(CONFIG.replace("SCHEME", "heun"))
+    cfg = bench_config("heun")
     rows = cfg.grid()
     exact = get_method("mfpt").run(cfg, rows).columns["rate"][0]
     setup, opts = cfg.setup, cfg.section("langevin")
@@ -101,12 +101,12 @@ def main(argv=None):
 
     # warm-up (compiles or loads cached kernels)
     for scheme in ("heun", "euler"):
-        o = parse_config(CONFIG.replace("SCHEME", scheme)).section("langevin")
+        o = bench_config(scheme).section("langevin")
         ensemble.run_row(setup, o.__class__(**{**o.__dict__, "target_rel_error": 0.3}), 1, 0, s, K)
     _numba_np_random(prob.c, prob.q0, prob.b, prob.beta, dt, 2, 1)
 
     for scheme in ("heun", "euler"):
-        o = parse_config(CONFIG.replace("SCHEME", scheme)).section("langevin")
+        o = bench_config(scheme).section("langevin")
         w0, c0 = time.perf_counter(), time.process_time()
         r = ensemble.run_row(setup, o, cfg.seed, 0, s, K)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0

@@ -26,19 +26,16 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.langevin import ams, ensemble  # noqa: E402
 from noisecontact.rates.mfpt import contact_log_mfpt  # noqa: E402
+from noisecontact.testing import build_config  # noqa: E402
 
-CFG = """
-name: bench-rare
-contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-particle: {m: 4.2e-9, tau_L: 0.01}
-sweep: {load: {reduced: [0.5]}, noise: {barrier_over_kT: [%g]}}
-method: [ams]
-absorb_at: 0.5
-langevin: {model: overdamped, target_rel_error: %g}
-"""
+
+
+def bench_config(barrier_over_kT: float, target: float):
+    """The overdamped sphere at P/Pc = 0.5, one barrier, AMS to this relative error."""
+    return build_config(name="bench-rare", load=[0.5], noise={"barrier_over_kT": [barrier_over_kT]}, method=["ams"],
+                        absorb_at=0.5, langevin={"model": "overdamped", "target_rel_error": target})
 
 
 def numpy_throughput(cfg, n_walkers=4096, n_steps=400):
@@ -66,7 +63,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     barriers = [5, 15, 25] if a.quick else [5, 10, 15, 20, 25]
     # warm-up (compile / load caches) outside the timings
-    w = parse_config(CFG % (5, 0.5))
+    w = bench_config(5, 0.5)
     wr = w.grid()
     ams.run_row(w.setup, w.section("langevin"), w.section("ams"), 0, 0, wr.reduced_load[0], wr.K[0])
     ensemble.run_row(w.setup, w.section("langevin"), 0, 0, wr.reduced_load[0], wr.K[0])
@@ -74,7 +71,7 @@ def main(argv=None):
     bf_rate = None
     rows_out = []
     for bk in barriers:
-        cfg = parse_config(CFG % (bk, a.target))
+        cfg = bench_config(bk, a.target)
         rows = cfg.grid()
         setup, lo, ao = cfg.setup, cfg.section("langevin"), cfg.section("ams")
         beta = setup.landscape.energy_scale / setup.kT_eff(rows.K)

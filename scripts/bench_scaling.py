@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import shutil
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -33,33 +32,21 @@ from noisecontact.sweep.executors import SerialPool, make_pool
 from noisecontact.sweep.run import run_sweep
 from noisecontact.sweep.shard import ShardSpec
 from noisecontact.sweep.tasks import work_units
+from noisecontact.testing import config_yaml
 
-CONFIG = textwrap.dedent("""\
-    name: bench
-    contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-    particle: {m: 4.2e-9, tau_L: 0.01}
-    sweep:
-      load: {reduced: {start: 0.1, stop: 0.95, num: 40}}
-      noise: {barrier_over_kT: {start: 2, stop: 20, num: 50}}
-    method: [kramers, mfpt]
-    seed: 1
-    """)
 
-LANGEVIN = textwrap.dedent("""\
-    name: lvbench
-    contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-    particle: {m: 4.2e-9, tau_L: 0.01}
-    sweep:
-      load: {reduced: [0.5]}
-      noise: {barrier_over_kT: [3]}
-    method: [langevin]
-    seed: 1
-    langevin:
-      max_trajectories: 8192
-      batch_trajectories: 1024
-      target_rel_error: 0.001
-      store_waiting_times: {store}
-    """)
+def sweep_yaml(**overrides) -> str:
+    """The kramers + mfpt sweep: 40 loads x 50 noise values (2000 cheap rows)."""
+    kw = dict(name="bench", load={"reduced": {"start": 0.1, "stop": 0.95, "num": 40}},
+              noise={"barrier_over_kT": {"start": 2, "stop": 20, "num": 50}}, method=["kramers", "mfpt"], seed=1)
+    return config_yaml(**{**kw, **overrides})
+
+
+def langevin_yaml(store: bool, load=(0.5,), barriers=(3,), max_trajectories=8192) -> str:
+    """A Langevin sweep run to its trajectory cap (target 0.1%)."""
+    return config_yaml(name="lvbench", load=list(load), noise={"barrier_over_kT": list(barriers)}, method=["langevin"],
+                       seed=1, langevin={"max_trajectories": max_trajectories, "batch_trajectories": 1024,
+                                         "target_rel_error": 0.001, "store_waiting_times": store})
 
 
 def best(fn, repeat):
@@ -76,7 +63,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--batch", type=int, default=25, help="rows per work unit")
     args = ap.parse_args()
-    cfg = parse_config(CONFIG)
+    cfg = parse_config(sweep_yaml())
     grid = cfg.grid()
     n_rows = len(grid)
     methods = [get_method(m) for m in cfg.methods]
@@ -150,8 +137,8 @@ def main():
         if not lv_ok:
             print("\nlangevin not available: no trajectory-cost extrapolation")
             return
-        lcfg = parse_config(LANGEVIN.replace("{store}", "true"))
-        ncfg = parse_config(LANGEVIN.replace("{store}", "false"))
+        lcfg = parse_config(langevin_yaml(True))
+        ncfg = parse_config(langevin_yaml(False))
         run_sweep(lcfg, tmp / "lw.h5", pool=SerialPool(), quiet=True, handle_signals=False)  # warm-up / compile
         t0 = time.perf_counter()
         run_sweep(lcfg, tmp / "l1.h5", pool=SerialPool(), quiet=True, handle_signals=False)
@@ -170,8 +157,8 @@ def main():
               f"{1e6 * t_l / n_traj:.1f} us per trajectory; waiting times stored: {wt_bytes:.2f} B each")
 
         # workers on compute-heavy units (Langevin: 8 rows, 2048 trajectories each)
-        wcfg = parse_config(LANGEVIN.replace("{store}", "false").replace("[3]", "[2.5, 3, 3.5, 4]")
-                            .replace("[0.5]", "[0.5, 0.7]").replace("8192", "2048"))
+        wcfg = parse_config(langevin_yaml(False, load=(0.5, 0.7), barriers=(2.5, 3, 3.5, 4),
+                                          max_trajectories=2048))
         tw = {}
         for w in (1, 2):
             def go(w=w):
@@ -201,9 +188,7 @@ def main():
 
         synth_wt = Method("synth_wt", synth, {"rate": "1/s"}, batch_size=1, description="bench")
         _methods.METHODS["synth_wt"] = lambda: synth_wt
-        scfg = parse_config(CONFIG.replace("[kramers, mfpt]", "[synth_wt]")
-                            .replace("{start: 0.1, stop: 0.95, num: 40}", "[0.3, 0.6]")
-                            .replace("{start: 2, stop: 20, num: 50}", "[3, 6]"))
+        scfg = parse_config(sweep_yaml(method=["synth_wt"], load=[0.3, 0.6], noise={"barrier_over_kT": [3, 6]}))
         parts = [run_sweep(scfg, tmp / f"sq{i}.h5", pool=SerialPool(), quiet=True, handle_signals=False,
                            shard=ShardSpec(i, 2)) for i in range(2)]
         t_lm = best(lambda: merge_parts(parts, tmp / "sm.h5", overwrite=True), args.repeat)

@@ -31,7 +31,7 @@ from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.rates.drift import log_J  # noqa: E402
 from noisecontact.rates.fibrils import bundle_log_rates, sample_rupture_times  # noqa: E402
 from noisecontact.systems.rolling_kernel import advance, lane_states  # noqa: E402
-from noisecontact.testing import direct_log_J  # noqa: E402
+from noisecontact.testing import direct_log_J, fibrils_yaml  # noqa: E402
 
 
 def cpu(fn, min_time=0.5):
@@ -66,14 +66,7 @@ def bench_drift(quick):
 
 
 def bench_bundle(quick):
-    cfg = parse_config("""
-system: fibrils
-contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-particle: {m: 4.2e-9, tau_L: 0.01}
-fibrils: {single_rate: kramers, count: 100}
-sweep: {load: {reduced: [0.5]}, noise: {barrier_over_kT: [10.0]}}
-method: [fibril_bundle]
-""")
+    cfg = parse_config(fibrils_yaml(load=[0.5], noise={"barrier_over_kT": [10.0]}, method=["fibril_bundle"]))
     st = cfg.setup
     K = float(cfg.grid().K[0])
     print("fibril_bundle (realisations per CPU-second)   ours     baseline    ratio   (rates setup, s)")

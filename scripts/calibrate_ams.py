@@ -35,35 +35,33 @@ from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from noisecontact.config import parse_config  # noqa: E402
 from noisecontact.langevin import ams, ensemble  # noqa: E402
 from noisecontact.rates.contact_mfpt import contact_overdamped_log_mfpt, contact_overdamped_scales  # noqa: E402
 from noisecontact.rates.mfpt import contact_log_mfpt  # noqa: E402
+from noisecontact.testing import Verbatim, build_config  # noqa: E402
 
-CFG = """
-name: calibrate-ams
-contact: {{geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}}
-particle: {{m: 4.2e-9, tau_L: 0.01}}
-sweep: {{load: {{reduced: [{load}]}}, noise: {{{noise}: [{value}]}}}}
-method: [ams]
-absorb_at: 0.5
-langevin: {{model: {model}, target_rel_error: {target}, ci_level: 0.95}}
-ams: {{{aextra}}}
-"""
+
+
+def calibration_config(load, noise, value, model, target, aextra):
+    """The sphere at one load and noise value (`noise` its sweep.noise kind), AMS with
+    `aextra` (YAML text inside the ams: braces)."""
+    return build_config(name="calibrate-ams", load=[load], noise={noise: [value]}, method=["ams"], absorb_at=0.5,
+                        langevin={"model": model, "target_rel_error": target, "ci_level": 0.95},
+                        ams=Verbatim("{" + aextra + "}"))
 
 
 def make(case):
     model, bkt, target, aextra = case
     if model in ("contact_overdamped", "contact"):
         # K giving the eq. A4 model a barrier of bkt of its own kT_c
-        probe = parse_config(CFG.format(load=0.5, noise="barrier_over_kT", value=5.0, model="overdamped",
-                                        target=target, aextra=""))
+        probe = calibration_config(load=0.5, noise="barrier_over_kT", value=5.0, model="overdamped",
+                                   target=target, aextra="")
         ls = probe.setup.landscape
         du = float(ls.reduced_barrier(np.array([0.5]))[0])
         K = 2.0 * ls.length_scale * ls.energy_scale * du / (probe.setup.m * 1.2e-8 * bkt)
-        return parse_config(CFG.format(load=0.5, noise="K", value=K, model=model, target=target, aextra=aextra))
-    return parse_config(CFG.format(load=0.5, noise="barrier_over_kT", value=bkt, model=model, target=target,
-                                   aextra=aextra))
+        return calibration_config(load=0.5, noise="K", value=K, model=model, target=target, aextra=aextra)
+    return calibration_config(load=0.5, noise="barrier_over_kT", value=bkt, model=model, target=target,
+                              aextra=aextra)
 
 
 #: brute-force reference precision for the models without a quadrature

@@ -1,5 +1,4 @@
 """The CLI contract: exit codes, one-line errors, no file written on bad input."""
-import textwrap
 from functools import partial
 from pathlib import Path
 
@@ -7,20 +6,21 @@ import h5py
 import numpy as np
 import pytest
 
+from noisecontact.testing import config_yaml
+
 from _clirun import cli
 
 REPO = Path(__file__).resolve().parents[2]
 
-GOOD = textwrap.dedent("""\
-    name: t
-    contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-    particle: {m: 4.2e-9, tau_L: 0.01}
-    sweep:
-      load: {reduced: [0.3, 0.6]}
-      noise: {inv_K: {start: 1, stop: 30, num: 4}}
-    method: [kramers, mfpt]
-    seed: 1
-    """)
+
+def good(**overrides) -> str:
+    """The good config GOOD with some keys overridden (a None value drops the key)."""
+    kw = dict(name="t", load=[0.3, 0.6], noise={"inv_K": {"start": 1, "stop": 30, "num": 4}},
+              method=["kramers", "mfpt"], seed=1)
+    return config_yaml(**{**kw, **overrides})
+
+
+GOOD = good()
 
 
 run = partial(cli, timeout=120)
@@ -86,17 +86,17 @@ def test_version_and_help(tmp_path):
 
 BAD = [
     ("malformed", "contact: [geometry: sphere\n", "malformed YAML"),
-    ("unknown key", GOOD.replace("seed: 1", "sed: 1"), "did you mean 'seed'"),
-    ("load out of range", GOOD.replace("[0.3, 0.6]", "[0.3, 1.2]"), "sweep.load.reduced[1]"),
-    ("load zero", GOOD.replace("[0.3, 0.6]", "[0.0, 0.6]"), "sweep.load.reduced[0]"),
-    ("K <= 0", GOOD.replace("inv_K: {start: 1, stop: 30, num: 4}", "K: [1.0, -2.0]"), "sweep.noise.K[1]"),
-    ("missing geometry parameter", GOOD.replace(", R: 100.0e-6", ""), "contact.R: required"),
-    ("unknown geometry", GOOD.replace("geometry: sphere", "geometry: sphear"), "did you mean 'sphere'"),
-    ("unknown method", GOOD.replace("[kramers, mfpt]", "[kramers, mftp]"), "method[1]"),
-    ("newton load beyond Pc", GOOD.replace("reduced: [0.3, 0.6]", "newton: [-1.0e-6, -3.0e-5]"), "sweep.load.newton[1]"),
-    ("both load kinds", GOOD.replace("reduced: [0.3, 0.6]", "reduced: [0.3], newton: [-1.0e-6]"), "exactly one"),
-    ("absorb_at", GOOD + "absorb_at: 1.5\n", "absorb_at"),
-    ("negative modulus", GOOD.replace("E_star: 1.0e6", "E_star: -1.0e6"), "contact.E_star"),
+    ("unknown key", good(seed=None, sed=1), "did you mean 'seed'"),
+    ("load out of range", good(load=[0.3, 1.2]), "sweep.load.reduced[1]"),
+    ("load zero", good(load=[0.0, 0.6]), "sweep.load.reduced[0]"),
+    ("K <= 0", good(noise={"K": [1.0, -2.0]}), "sweep.noise.K[1]"),
+    ("missing geometry parameter", good(contact={"R": None}), "contact.R: required"),
+    ("unknown geometry", good(contact={"geometry": "sphear"}), "did you mean 'sphere'"),
+    ("unknown method", good(method=["kramers", "mftp"]), "method[1]"),
+    ("newton load beyond Pc", good(load={"newton": [-1.0e-6, -3.0e-5]}), "sweep.load.newton[1]"),
+    ("both load kinds", good(load={"reduced": [0.3], "newton": [-1.0e-6]}), "exactly one"),
+    ("absorb_at", good(absorb_at=1.5), "absorb_at"),
+    ("negative modulus", good(contact={"E_star": -1.0e6}), "contact.E_star"),
     ("not a mapping", "- a\n- b\n", "YAML mapping"),
 ]
 

@@ -6,8 +6,7 @@ import pytest
 
 from noisecontact import ConfigError
 from noisecontact.langevin.options import LangevinOptions, parse_langevin
-
-SPHERE = "{geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}"
+from noisecontact.testing import config_yaml
 
 
 def test_defaults():
@@ -43,12 +42,7 @@ def test_explicit_values():
 
 def test_cli_exits_2_on_bad_section(tmp_path):
     cfg = tmp_path / "bad.yaml"
-    cfg.write_text(f"""contact: {SPHERE}
-particle: {{m: 4.2e-9, tau_L: 0.01}}
-sweep: {{load: {{reduced: [0.5]}}, noise: {{barrier_over_kT: [4]}}}}
-method: langevin
-langevin: {{lanes: 3}}
-""")
+    cfg.write_text(config_yaml(load=[0.5], noise={"barrier_over_kT": [4]}, method="langevin", langevin={"lanes": 3}))
     p = subprocess.run([sys.executable, "-m", "noisecontact.cli", "sweep", str(cfg), "-o", str(tmp_path / "o.h5")],
                        capture_output=True, text=True)
     assert p.returncode == 2, p.stderr

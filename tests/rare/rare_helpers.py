@@ -5,29 +5,18 @@ import math
 
 import numpy as np
 
-from noisecontact.config import parse_config
 from noisecontact.rates.mfpt import contact_log_mfpt
-
-BASE = """
-name: rare-test
-contact: {{geometry: {geometry}, E_star: 1.0e6, W: 0.04, {size}}}
-particle: {{m: 4.2e-9, tau_L: {tau_L}}}
-sweep: {{load: {{reduced: {loads}}}, noise: {{{noise}: {bkt}}}}}
-method: {methods}
-absorb_at: 0.5
-seed: {seed}
-langevin: {{model: {model}, target_rel_error: {target}{lextra}}}
-ams: {{{aextra}}}
-"""
-SIZES = {"sphere": "R: 100.0e-6", "flat": "punch_radius: 20.0e-6", "cone": "beta_deg: 10.0"}
-
+from noisecontact.testing import Verbatim, build_config
 
 def make_config(bkt, loads=(0.5,), model="overdamped", target=0.1, tau_L=0.01, seed=1,
                 methods="[ams]", geometry="sphere", lextra="", aextra="", noise="barrier_over_kT"):
-    text = BASE.format(geometry=geometry, size=SIZES[geometry], tau_L=tau_L, loads=[float(v) for v in loads],
-                       bkt=[float(v) for v in np.atleast_1d(bkt)], methods=methods, seed=seed, model=model,
-                       target=target, lextra=lextra, aextra=aextra, noise=noise)
-    return parse_config(text)
+    """A one-load config of testing.GEOMETRIES[geometry]: `bkt` the values of sweep.noise's
+    `noise` kind; lextra / aextra YAML text added inside the langevin: / ams: braces."""
+    return build_config(geometry, name="rare-test", particle={"tau_L": tau_L}, load=[float(v) for v in loads],
+                        noise={noise: [float(v) for v in np.atleast_1d(bkt)]}, method=Verbatim(methods),
+                        absorb_at=0.5, seed=seed,
+                        langevin=Verbatim(f"{{model: {model}, target_rel_error: {target}{lextra}}}"),
+                        ams=Verbatim("{" + aextra + "}"))
 
 
 def exact_log_rate(cfg) -> np.ndarray:

@@ -1,59 +1,40 @@
 """Helpers shared by the sweep tests: configs, CLI runner, bit-for-bit file comparison."""
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from noisecontact.testing import config_yaml
+
 from _clirun import cli  # noqa: F401  (re-exported for the sweep tests)
 
 REPO = Path(__file__).resolve().parents[2]
 
+
+def small(**overrides) -> str:
+    """SMALL with some keys overridden (testing.config_yaml's keywords)."""
+    kw = dict(name="small", load=[0.2, 0.4, 0.6, 0.8, 0.9], noise={"barrier_over_kT": [2, 5, 10, 20]},
+              method=["kramers", "mfpt"], seed=7)
+    return config_yaml(**{**kw, **overrides})
+
+
 #: 5 loads x 4 noise values = 20 rows, kramers + mfpt: well under a second
-SMALL = textwrap.dedent("""\
-    name: small
-    contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-    particle: {m: 4.2e-9, tau_L: 0.01}
-    sweep:
-      load: {reduced: [0.2, 0.4, 0.6, 0.8, 0.9]}
-      noise: {barrier_over_kT: [2, 5, 10, 20]}
-    method: [kramers, mfpt]
-    seed: 7
-    """)
+SMALL = small()
 
 #: 3 rows: fewer points than most shard counts tested
-TINY = SMALL.replace("[0.2, 0.4, 0.6, 0.8, 0.9]", "[0.5]").replace("[2, 5, 10, 20]", "[3, 6, 9]")
+TINY = small(load=[0.5], noise={"barrier_over_kT": [3, 6, 9]})
 
 #: a slower sweep for fault injection: 20 x 20 = 400 rows, run with --max-batch 1
-SLOW = textwrap.dedent("""\
-    name: slow
-    contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-    particle: {m: 4.2e-9, tau_L: 0.01}
-    sweep:
-      load: {reduced: {start: 0.1, stop: 0.95, num: 20}}
-      noise: {barrier_over_kT: {start: 2, stop: 20, num: 20}}
-    method: [kramers, mfpt]
-    seed: 11
-    """)
+SLOW = config_yaml(name="slow", load={"reduced": {"start": 0.1, "stop": 0.95, "num": 20}},
+                   noise={"barrier_over_kT": {"start": 2, "stop": 20, "num": 20}}, method=["kramers", "mfpt"],
+                   seed=11)
 
 #: a tiny Langevin ensemble sweep (ragged waiting times, stochastic rows)
-LANGEVIN = textwrap.dedent("""\
-    name: lv
-    contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-    particle: {m: 4.2e-9, tau_L: 0.01}
-    sweep:
-      load: {reduced: [0.5, 0.8]}
-      noise: {barrier_over_kT: [2, 3]}
-    method: [langevin, kramers]
-    seed: 3
-    langevin:
-      max_trajectories: 128
-      batch_trajectories: 64
-      lanes: 64
-      target_rel_error: 0.3
-    """)
+LANGEVIN = config_yaml(name="lv", load=[0.5, 0.8], noise={"barrier_over_kT": [2, 3]}, method=["langevin", "kramers"],
+                       seed=3, langevin={"max_trajectories": 128, "batch_trajectories": 64, "lanes": 64,
+                                         "target_rel_error": 0.3})
 
 #: root attributes that legitimately differ between an unsharded run and a merge
 VOLATILE_ATTRS = {"created", "merged_from", "shard", "shard_index", "shard_count",

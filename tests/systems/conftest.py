@@ -1,38 +1,30 @@
-import textwrap
-
 import pytest
 
 from noisecontact.config import parse_config
+from noisecontact import testing
+from noisecontact.testing import Verbatim
 
 
 def rolling_text(*, wavelength=1.0e-6, U_b=1.0e-18, m=1.0e-3, tau_L=1.0, mu=1.4, bias="reduced: [0.5]",
                  noise="barrier_over_kT: [2.0]", method="[drift_exact]", extra=""):
-    return textwrap.dedent(f"""
-        system: rolling
-        rolling: {{wavelength: {wavelength}, U_b: {U_b}, m: {m}, tau_L: {tau_L}, inertia_factor: {mu}}}
-        sweep:
-          bias: {{{bias}}}
-          noise: {{{noise}}}
-        method: {method}
-        seed: 7
-        """) + extra
+    """A small rolling config; bias and noise are the YAML text inside their braces."""
+    rolling = {"wavelength": wavelength, "U_b": U_b, "m": m, "tau_L": tau_L, "inertia_factor": mu}
+    return testing.rolling_yaml(rolling=rolling, bias=Verbatim("{" + bias + "}"), noise=Verbatim("{" + noise + "}"),
+                                method=Verbatim(method), seed=7) + extra
+
+
+#: the value of each fibril geometry's size key
+_SIZES = {"R": 100.0e-6, "punch_radius": 20.0e-6, "beta_deg": 20.0}
 
 
 def fibril_text(*, geometry="sphere: R", single="kramers", count=100, load="[0.5]",
                 noise="barrier_over_kT: [10.0]", method="[fibrils_meanfield]", extra="", W=0.04):
+    """A small fibril config; `extra` is YAML text appended inside the fibrils: braces."""
     geo, key = geometry.split(": ")
-    value = {"R": "100.0e-6", "punch_radius": "20.0e-6", "beta_deg": "20.0"}[key]
-    return textwrap.dedent(f"""
-        system: fibrils
-        contact: {{geometry: {geo}, E_star: 1.0e6, W: {W}, {key}: {value}}}
-        particle: {{m: 4.2e-9, tau_L: 0.01}}
-        fibrils: {{single_rate: {single}, count: {count}{extra}}}
-        sweep:
-          load: {{reduced: {load}}}
-          noise: {{{noise}}}
-        method: {method}
-        seed: 11
-        """)
+    fibrils = Verbatim(f"{{single_rate: {single}, count: {count}{extra}}}")
+    return testing.fibrils_yaml(geo, contact={"W": W, key: _SIZES[key]}, fibrils=fibrils,
+                                load=Verbatim(f"{{reduced: {load}}}"), noise=Verbatim("{" + noise + "}"),
+                                method=Verbatim(method), seed=11)
 
 
 @pytest.fixture

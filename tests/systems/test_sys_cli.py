@@ -1,38 +1,27 @@
 """End to end: `noisecontact sweep` on rolling and fibril configs, same HDF5 contract,
 same numbers for any worker count, one-line errors with exit code 2."""
-import textwrap
 from functools import partial
 
 import numpy as np
 
 from noisecontact.store import read_ragged, read_results
+from noisecontact.testing import fibrils_yaml, rolling_yaml
 
 from _clirun import cli
 
-ROLLING = textwrap.dedent("""\
-    name: r
-    system: rolling
-    rolling: {wavelength: 1.0e-6, U_b: 1.0e-18, m: 2.0e-4, tau_L: 1.0, inertia_factor: 1.4}
-    sweep:
-      bias: {reduced: [0.5, 0.8]}
-      noise: {barrier_over_kT: [2.0]}
-    method: [drift_exact, rolling_langevin]
-    rolling_langevin: {walkers: 64, target_rel_error: 0.1}
-    seed: 3
-    """)
 
-FIBRILS = textwrap.dedent("""\
-    name: f
-    system: fibrils
-    contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-    particle: {m: 4.2e-9, tau_L: 0.01}
-    fibrils: {single_rate: kramers, count: 50, samples: 200, target_rel_error: 0.05}
-    sweep:
-      load: {reduced: [0.4, 0.8]}
-      noise: {barrier_over_kT: [5.0, 10.0]}
-    method: [fibrils_meanfield, fibril_bundle]
-    seed: 4
-    """)
+def rolling(**rolling_keys) -> str:
+    """The rolling sweep (ROLLING), keys of its rolling: section overridden (None drops one)."""
+    return rolling_yaml(name="r", rolling={"m": 2.0e-4, **rolling_keys}, bias=[0.5, 0.8],
+                        noise={"barrier_over_kT": [2.0]}, method=["drift_exact", "rolling_langevin"],
+                        rolling_langevin={"walkers": 64, "target_rel_error": 0.1}, seed=3)
+
+
+ROLLING = rolling()
+
+FIBRILS = fibrils_yaml(name="f", fibrils={"count": 50, "samples": 200, "target_rel_error": 0.05},
+                       load=[0.4, 0.8], noise={"barrier_over_kT": [5.0, 10.0]},
+                       method=["fibrils_meanfield", "fibril_bundle"], seed=4)
 
 
 run = partial(cli, timeout=300)
@@ -60,7 +49,7 @@ def test_rolling_and_fibril_sweeps(tmp_path):
 
 
 def test_bad_rolling_config_is_one_line_exit_2(tmp_path):
-    (tmp_path / "bad.yaml").write_text(ROLLING.replace("m: 2.0e-4, ", ""))
+    (tmp_path / "bad.yaml").write_text(rolling(m=None))
     p = run(["sweep", "bad.yaml", "-o", "x.h5"], tmp_path)
     assert p.returncode == 2
     assert "rolling.m" in p.stderr and len(p.stderr.strip().splitlines()) == 1

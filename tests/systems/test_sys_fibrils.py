@@ -10,6 +10,7 @@ from noisecontact.errors import ConfigError
 from noisecontact.methods import get_method
 from noisecontact.rates.fibrils import (bundle_levels, bundle_log_rates, exact_moments,
                                         meanfield_log_time, single_log_rate)
+from noisecontact.testing import build_config
 
 
 @pytest.mark.parametrize("single", ["kramers", "mfpt", "paper_eq14"])
@@ -48,13 +49,7 @@ def test_levels_and_avalanche():
 
 def test_bundle_single_fibril_equals_single_contact(fibril_cfg):
     """N = 1: the rupture time is exponential with the single-contact rate (CV 1)."""
-    text = """
-contact: {geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}
-particle: {m: 4.2e-9, tau_L: 0.01}
-sweep: {load: {reduced: [0.5, 0.8]}, noise: {barrier_over_kT: [8.0]}}
-method: [kramers]
-"""
-    single = parse_config(text)
+    single = build_config(load=[0.5, 0.8], noise={"barrier_over_kT": [8.0]}, method=["kramers"])
     kr = get_method("kramers").run(single, single.grid()).columns["rate"]
     c = fibril_cfg(count=1, load="[0.5, 0.8]", noise="barrier_over_kT: [8.0]", method="[fibril_bundle]",
                    extra=", target_rel_error: 0.01")

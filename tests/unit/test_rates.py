@@ -9,7 +9,7 @@ from noisecontact.config import parse_config
 from noisecontact.contact import Cone, FlatPunch, Sphere
 from noisecontact.methods import get_method
 from noisecontact.rates.mfpt import contact_log_mfpt
-from noisecontact.testing import nested_quad_log_mfpt
+from noisecontact.testing import Verbatim, build_config, config_yaml, nested_quad_log_mfpt
 
 GEOMS = {
     "sphere": Sphere(100e-6, 1e6, 0.04),
@@ -62,16 +62,10 @@ def test_mfpt_no_overflow_at_huge_barriers():
 
 
 def config_text(geometry="sphere", loads=(0.3, 0.6), noise="barrier_over_kT: [2, 5, 10, 20, 40]", methods="[kramers, mfpt]",
-                extra="R: 100.0e-6", absorb=0.5, tau_L=0.01):
-    return f"""
-contact: {{geometry: {geometry}, E_star: 1.0e6, W: 0.04, {extra}}}
-particle: {{m: 4.2e-9, tau_L: {tau_L}}}
-sweep:
-  load: {{reduced: {list(loads)}}}
-  noise: {{{noise}}}
-method: {methods}
-absorb_at: {absorb}
-"""
+                absorb=0.5, tau_L=0.01):
+    """The geometry's test config (testing.GEOMETRIES); noise and methods as YAML text."""
+    return config_yaml(geometry, particle={"tau_L": tau_L}, load=loads, noise=Verbatim("{" + noise + "}"),
+                       method=Verbatim(methods), absorb_at=absorb)
 
 
 def run_method(text, name):
@@ -94,12 +88,11 @@ def test_kramers_equals_eq6_for_the_sphere():
     np.testing.assert_allclose(cols["kT_eff"], kT, rtol=1e-14)
 
 
-@pytest.mark.parametrize("geometry,extra", [("sphere", "R: 100.0e-6"), ("flat", "punch_radius: 20.0e-6"),
-                                            ("cone", "beta_deg: 10.0")])
-def test_kramers_over_exact_tends_to_one(geometry, extra):
+@pytest.mark.parametrize("geometry", ["sphere", "flat", "cone"])
+def test_kramers_over_exact_tends_to_one(geometry):
     """Kramers' formula is the large-barrier limit of the exact MFPT (absorbing past the
     barrier): the log-ratio shrinks like 1/barrier."""
-    text = config_text(geometry, loads=(0.5,), noise="barrier_over_kT: [40, 80, 160]", extra=extra)
+    text = config_text(geometry, loads=(0.5,), noise="barrier_over_kT: [40, 80, 160]")
     kr, _ = run_method(text, "kramers")
     ex, _ = run_method(text, "mfpt")
     err = np.abs(kr["log_rate"] - ex["log_rate"])
@@ -165,15 +158,9 @@ from noisecontact.methods import TaskRows  # noqa: E402
 def test_property_rates_finite_and_ordered(R, E, W, s, bkt, geometry, absorb):
     """Across decades of parameters: finite log-rates and columns, barrier >= 0, and at
     high barrier Kramers within the absorbing-point factor of the exact rate."""
-    extra = {"sphere": f"R: {R!r}", "flat": f"punch_radius: {R!r}", "cone": "beta_deg: 20.0"}[geometry]
-    text = f"""
-contact: {{geometry: {geometry}, E_star: {E!r}, W: {W!r}, {extra}}}
-particle: {{m: 1.0e-9, tau_L: 1.0e-3}}
-sweep: {{load: {{reduced: [{s!r}]}}, noise: {{barrier_over_kT: [{bkt!r}]}}}}
-method: [kramers, mfpt]
-absorb_at: {absorb!r}
-"""
-    cfg = parse_config(text)
+    size = {"sphere": {"R": R}, "flat": {"punch_radius": R}, "cone": {"beta_deg": 20.0}}[geometry]
+    cfg = build_config(geometry, contact={"E_star": E, "W": W, **size}, particle={"m": 1.0e-9, "tau_L": 1.0e-3},
+                       load=[s], noise={"barrier_over_kT": [bkt]}, method=["kramers", "mfpt"], absorb_at=absorb)
     rows = cfg.grid()
     out = {}
     for name in ("kramers", "kramers_moderate", "mfpt"):

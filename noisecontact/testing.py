@@ -30,7 +30,7 @@ from .langevin.rng import normal as _rng_normal
 from .langevin.rng import normal_block as _rng_normal_block
 
 __all__ = ["SPHERE", "FLAT", "CONE", "GEOMETRIES", "PARTICLE", "ROLLING", "Verbatim", "flow",
-           "contact_yaml", "config_yaml", "build_config", "fibrils_yaml", "rolling_yaml",
+           "config_yaml", "build_config", "fibrils_yaml", "rolling_yaml",
            "nested_quad_log_mfpt", "direct_log_J", "fill_normals", "fill_normals_block", "well_action",
            "melnikov_factor"]
 
@@ -89,11 +89,6 @@ def _merged(base: dict, overrides: dict | None) -> dict:
     out = dict(base)
     out.update(overrides or {})
     return out
-
-
-def contact_yaml(geometry: str = "sphere", **overrides) -> str:
-    """The `contact:` mapping of a geometry in GEOMETRIES, keys overridden (None drops one)."""
-    return flow(_merged(GEOMETRIES[geometry], overrides))
 
 
 def config_yaml(geometry: str = "sphere", *, name=None, system=None, contact: dict | None = None,

@@ -2,6 +2,7 @@
 import math
 
 import numpy as np
+import pytest
 from scipy import stats
 
 from noisecontact.langevin import estimators
@@ -70,4 +71,21 @@ def test_moments():
     c = np.array([False, False, False, True])
     mean, cv = estimators.waiting_time_moments(t, c)
     assert mean == 2.0 and math.isclose(cv, 0.5)
-    assert stats.chi2.ppf(0.5, 2) > 0  # scipy is wired
+
+
+@pytest.mark.parametrize("d, total, level", [(1, 0.7, 0.95), (7, 3.0, 0.95), (50, 12.5, 0.9), (400, 200.0, 0.99)])
+def test_ci_is_the_exact_poisson_interval(d, total, level):
+    """The interval's ends are where a Poisson count over exposure `total` makes the
+    observed d just significant at (1 - level)/2 on each side: P(N >= d | lo) and
+    P(N <= d | hi) both equal alpha/2 (Garwood).  Checked by the Poisson tails directly,
+    not by the chi-square quantiles the estimator uses: a wrong degree of freedom (2d for
+    the upper end), a one-sided alpha or a missing factor 2 in the exposure all fail."""
+    t = np.full(d + 3, total / (d + 3))
+    cens = np.zeros(d + 3, bool)
+    cens[d:] = True
+    r = estimators.censored_rate(t, cens, level)
+    assert r["n_events"] == d and math.isclose(r["total_time"], total, rel_tol=1e-12)
+    alpha = 1 - level
+    assert math.isclose(stats.poisson.sf(d - 1, r["rate_ci_low"] * total), alpha / 2, rel_tol=1e-8)
+    assert math.isclose(stats.poisson.cdf(d, r["rate_ci_high"] * total), alpha / 2, rel_tol=1e-8)
+    assert r["rate_ci_low"] < r["rate"] < r["rate_ci_high"] and math.isclose(r["rate"], d / total, rel_tol=1e-12)

@@ -13,6 +13,7 @@ from noisecontact.contact import Sphere
 from noisecontact.langevin import rng
 from noisecontact.langevin.steppers import overdamped as od
 from noisecontact.methods import get_method
+from noisecontact.testing import melnikov_factor, well_action
 
 EXTREMES = [(0.97, 3.0), (0.03, 4.0), (0.5, 0.05)]  # (P/Pc, barrier/kT)
 
@@ -46,10 +47,20 @@ def test_extremes_contact_overdamped(config_factory):
         _check_against(cfg, "mfpt_contact")
 
 
+@pytest.mark.slow
 def test_underdamped_paper_parameters_strong_noise_and_near_pc(config_factory):
-    # the paper's m and tau_L (omega_b tau_L ~ 100: energy-diffusion regime): no exact
-    # reference, but the run must stay finite, reach the target, and be slower than the
-    # transition-state bound allows it to be fast
+    """The paper's m and tau_L (omega_b tau_L ~ 50-110: the energy-diffusion regime), at
+    0.05 kT (no rate formula applies) and 3 kT.  Checks, besides finite columns and the
+    target reached:
+    - stronger noise escapes faster at each load (physically required);
+    - at 3 kT the rate lies below kramers_moderate, which tends to transition-state
+      theory at weak friction, the upper bound of any escape rate over the barrier;
+    - at 3 kT it agrees with an independent reference, the Mel'nikov-Meshkov turnover
+      rate A(Delta) x kramers_moderate (Delta = J(E_b) / (tau_L kT), J the well's action
+      at the barrier energy, by quadrature), within a factor 1.5: the turnover formula is
+      the large-barrier limit and its corrections are O(kT / dU) = 1/3 here (measured:
+      Langevin / turnover = 0.82 and 0.88), and the 5% statistics add < 20%.  Friction
+      or mass wrong by a factor 2 moves the rate by ~1.7 and fails."""
     cfg = config_factory("sphere", loads=(0.5, 0.97), barriers=(0.05, 3.0), methods=("langevin", "kramers_moderate"),
                          langevin="model: underdamped, target_rel_error: 0.05")
     rows = cfg.grid()
@@ -59,6 +70,19 @@ def test_underdamped_paper_parameters_strong_noise_and_near_pc(config_factory):
             assert np.all(np.isfinite(v)), name
     assert np.all(L["stop_reason"] == b"target")
     assert np.all(L["rate"] > 0)
+    km = get_method("kramers_moderate").run(cfg, rows).columns["rate"]
+    rate = L["rate"].reshape(2, 2)  # loads x (0.05 kT, 3 kT)
+    assert np.all(rate[:, 0] > rate[:, 1])
+    high = np.isclose(L["barrier"] / L["kT_eff"], 3.0)
+    assert high.sum() == 2
+    se = 1 / np.sqrt(L["n_events"])
+    assert np.all(L["damping_ratio"][high] > 10)  # deep in the weak-friction regime
+    assert np.all((L["rate"] * (1 - 4 * se))[high] < km[high])
+    st = cfg.setup
+    for i in np.flatnonzero(high):
+        delta = well_action(st.landscape, float(rows.reduced_load[i]), st.m) / (st.tau_L * L["kT_eff"][i])
+        turnover = melnikov_factor(delta) * km[i]
+        assert abs(math.log(L["rate"][i] / turnover)) < math.log(1.5), (i, L["rate"][i], turnover, delta)
 
 
 def test_weak_noise_censors_and_reports_a_bound(config_factory):

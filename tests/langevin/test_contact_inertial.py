@@ -10,9 +10,13 @@ within 3 standard errors + 12% (the residual inertial correction, ~7%) of 1.
 import math
 
 import numpy as np
+import pytest
 
 from noisecontact.langevin.ensemble import build_problem
 from noisecontact.methods import get_method
+
+#: statistical validation (three inertias against the quadrature): ~15 s of CPU
+pytestmark = pytest.mark.slow
 
 
 def test_contact_tends_to_contact_overdamped(config_factory):

@@ -1,11 +1,13 @@
 """The lane generator and its exact Gaussian."""
 import numpy as np
+import pytest
 from scipy import stats
 
 from noisecontact.langevin import rng
 from noisecontact.testing import fill_normals, fill_normals_block
 
 
+@pytest.mark.slow
 def test_gaussian_is_exact_in_bulk_and_tails():
     st = rng.seed_lanes(np.random.SeedSequence([11, 0]), 256)
     out = np.empty((4000, 256))  # 1.02 M draws through the engine's block path

@@ -47,7 +47,6 @@ def test_extremes_contact_overdamped(config_factory):
         _check_against(cfg, "mfpt_contact")
 
 
-@pytest.mark.slow
 def test_underdamped_paper_parameters_strong_noise_and_near_pc(config_factory):
     """The paper's m and tau_L (omega_b tau_L ~ 50-110: the energy-diffusion regime), at
     0.05 kT (no rate formula applies) and 3 kT.  Checks, besides finite columns and the

@@ -30,6 +30,7 @@ def _kappa_over_r(r):
     return (math.sqrt(0.25 + r * r) - 0.5) / r**2  # rate_moderate / rate_strong (rates/kramers.py)
 
 
+@pytest.mark.slow
 def test_underdamped_tends_to_overdamped_and_follows_kramers(config_factory):
     ratios = []
     for r in (3.0, 1.0, 0.2):

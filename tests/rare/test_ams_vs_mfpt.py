@@ -12,6 +12,9 @@ from noisecontact.langevin import ams
 
 from rare_helpers import exact_log_rate, make_config
 
+#: statistical validation against brute force / exact references: ~12 s of CPU in all
+pytestmark = pytest.mark.slow
+
 
 @pytest.mark.parametrize("bkt", [10.0, 15.0, 20.0, 25.0])
 def test_ams_matches_mfpt_sphere(bkt):

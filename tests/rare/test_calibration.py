@@ -8,10 +8,14 @@ bands, not values tuned to these seeds.
 import math
 
 import numpy as np
+import pytest
 
 from noisecontact.langevin import ams
 
 from rare_helpers import exact_log_rate, make_config
+
+#: statistical validation against brute force / exact references: ~15 s of CPU in all
+pytestmark = pytest.mark.slow
 
 
 def test_reported_errors_cover_the_exact_rate():

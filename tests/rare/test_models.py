@@ -15,6 +15,9 @@ from noisecontact.rates.contact_mfpt import contact_overdamped_log_mfpt, contact
 
 from rare_helpers import contact_K, make_config
 
+#: statistical validation against brute force / exact references: ~45 s of CPU in all
+pytestmark = pytest.mark.slow
+
 
 @pytest.mark.parametrize("score", ["energy", "position"])
 def test_underdamped_matches_brute_force(score):

@@ -1,6 +1,7 @@
 """`method: auto`: the choice per row, bit-identity with the serving method, HDF5 column
 `served_by`, the dry-run listing, and config errors of the `ams:` section."""
 import io
+import math
 
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ def test_auto_uses_the_exact_quadrature_for_overdamped():
     assert np.all(res.columns["rate_stderr"] == 0)
 
 
+@pytest.mark.slow
 def test_auto_picks_brute_force_at_low_and_ams_at_high_barrier():
     cfg = make_config([3.0, 14.0], model="underdamped", tau_L=0.0005, target=0.1, methods="[auto]")
     rows = cfg.grid()
@@ -41,11 +43,15 @@ def test_auto_picks_brute_force_at_low_and_ams_at_high_barrier():
     assert any("auto -> ams" in s for s in lines) and any("auto -> langevin" in s for s in lines)
 
 
+@pytest.mark.slow
 def test_auto_on_the_inertial_contact_model():
     """`contact` has no quadrature: brute force at 3 kT_c, AMS (projected score) at
-    20 kT_c, each the serving method's own number; the AMS point agrees with the
-    position-score AMS measured in README (-4.172 +- 0.023 at this point) within 3
-    combined se (target 15%)."""
+    20 kT_c, each the serving method's own number.  The AMS point is checked against two
+    estimates computed here at the same K on other random streams: a precise
+    projected-score AMS (target 3%, se ~0.023: as precise as the reference this test once
+    copied from README), within 3 combined standard errors; and that reference against a
+    position-score AMS (another reaction coordinate: AMS is unbiased for any score, so
+    a bias of the projected score shows as a disagreement), within 3 combined se."""
     from rare_helpers import contact_K
 
     cfg = make_config([contact_K(3.0), contact_K(20.0)], model="contact", target=0.15, methods="[auto]",
@@ -56,8 +62,18 @@ def test_auto_on_the_inertial_contact_model():
     res = get_method("auto").run(cfg, rows)
     am = get_method("ams").run(cfg, rows.take([1]))
     assert res.columns["log_rate"][1] == am.columns["log_rate"][0]
-    se = float(np.hypot(res.columns["log_rate_stderr"][1], 0.023))
-    assert abs(res.columns["log_rate"][1] - (-4.172)) <= 3 * se, (res.columns["log_rate"][1], se)
+
+    def ams_at(**kw):
+        c = make_config([contact_K(20.0)], model="contact", methods="[ams]", noise="K", **kw)
+        cols = get_method("ams").run(c, c.grid()).columns
+        return float(cols["log_rate"][0]), float(cols["log_rate_stderr"][0])
+
+    ref, ref_se = ams_at(target=0.03, seed=3)
+    pos, pos_se = ams_at(target=0.15, seed=2, aextra="score: position")
+    assert ref_se < 0.03 and pos_se < 0.2
+    got, got_se = res.columns["log_rate"][1], res.columns["log_rate_stderr"][1]
+    assert abs(got - ref) <= 3 * math.hypot(got_se, ref_se), (got, got_se, ref, ref_se)
+    assert abs(pos - ref) <= 3 * math.hypot(pos_se, ref_se), (pos, pos_se, ref, ref_se)
 
 
 def test_sweep_writes_served_by(tmp_path):

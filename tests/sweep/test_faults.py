@@ -79,6 +79,7 @@ def setup(tmp_path, reference):
     return tmp_path, parse_config(SLOW).sha256
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_kill9_at_random_moments_then_resume(setup, workers):
     tmp, sha = setup
@@ -113,6 +114,7 @@ def test_kill9_at_random_moments_then_resume(setup, workers):
     assert not journal_path(out).exists() and not (tmp / "out.h5.partial").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig,group,workers", [
     (signal.SIGTERM, False, 1),  # `kill PID`
     (signal.SIGTERM, True, 2),  # SLURM: SIGTERM to every process of the job

@@ -3,6 +3,7 @@ same numbers for any worker count, one-line errors with exit code 2."""
 from functools import partial
 
 import numpy as np
+import pytest
 
 from noisecontact.store import read_ragged, read_results
 from noisecontact.testing import fibrils_yaml, rolling_yaml
@@ -27,6 +28,7 @@ FIBRILS = fibrils_yaml(name="f", fibrils={"count": 50, "samples": 200, "target_r
 run = partial(cli, timeout=300)
 
 
+@pytest.mark.slow
 def test_rolling_and_fibril_sweeps(tmp_path):
     (tmp_path / "r.yaml").write_text(ROLLING)
     (tmp_path / "f.yaml").write_text(FIBRILS)

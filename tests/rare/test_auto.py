@@ -111,6 +111,7 @@ def test_ams_config_errors_name_the_key(aextra, key):
     assert key in str(e.value)
 
 
+@pytest.mark.slow
 def test_ams_sweep_bit_identical_across_worker_counts(tmp_path):
     """Serial vs a 2-process pool: every column except wall_time identical (streams depend
     on (seed, row, replica) only)."""

@@ -24,6 +24,7 @@ def _lang(rolling_cfg, zeta, mu=1.4, s=0.6, bar=1.5, tre=0.03, dtf=0.05, walkers
     return c, get_method("rolling_langevin").run(c, c.grid())
 
 
+@pytest.mark.slow
 def test_overdamped_langevin_matches_drift_exact(rolling_cfg):
     """zeta = 0.1: the inertial correction is O(zeta^2) ~ 1%, the BAOAB step bias at
     dt = 0.05 mu tau_L is below that; tolerance 4 sigma + 2%."""

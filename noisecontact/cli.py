@@ -5,7 +5,6 @@ no result file created or touched).  Set NOISECONTACT_DEBUG=1 for tracebacks.
 """
 from __future__ import annotations
 
-import math
 import os
 import sys
 from pathlib import Path
@@ -146,18 +145,6 @@ def info(path):
         click.echo(line)
     for w in res.warnings:
         click.echo(f"warning   {w}")
-
-
-        for model in sorted(group):
-            for method in sorted(group[model]):
-                a = group[model][method].attrs
-                n = a.get("n")
-                n_text = f"n = {float(n):.4g}" if n is not None else ""
-                if n is not None and not bool(a.get("n_fixed", False)):
-                    n_text += f" +- {float(a.get('n_stderr', float('nan'))):.2g}"
-                lines.append(f"fit       /collapse/{model}/{method}: {n_text}, prefactor {a.get('prefactor', '?')}, "
-                             f"rms {float(a.get('rms', float('nan'))):.3g}, {int(a.get('n_points', 0))} points")
-    return lines
 
 
 # the commands of the other CLI modules (they always ship: a failing import is a real error)

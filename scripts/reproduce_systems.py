@@ -9,7 +9,6 @@ collapse fitter (`noisecontact.collapse.fit`, via ctx.fit or directly for window
 """
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 

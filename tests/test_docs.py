@@ -210,11 +210,16 @@ def test_every_relative_markdown_link_resolves():
 
 # --- (c) nothing cites a file outside the repository ----------------------------------
 
+#: CI's entry script locates the workplace's SLURM test tools laid beside the clone: a
+#: path to run, not a document the code or docs rely on (tests skip without them).
+INFRASTRUCTURE = {".ci/run"}
+
+
 def test_nothing_cites_outside_the_repository():
     files = _require_files()
     hits = []
     for name, text in files:
-        if name == THIS:
+        if name == THIS or name in INFRASTRUCTURE:
             continue
         for no, line in enumerate(text.splitlines(), 1):
             for needle in OUTSIDE:

@@ -199,11 +199,18 @@ def _top_level_defs(tree: ast.Module):
                          + getattr(node, "finalbody", []))
 
 
+#: The stepper modules share one interface on purpose (diffrax style: one file per
+#: integrator, the same entry points in each), so their interface names may repeat.
+STEPPER_INTERFACE = {"run_batch", "step"}
+
+
 def test_top_level_names_are_unique():
     where = defaultdict(list)
     for name, (tree, _) in PARSED.items():
         for node in _top_level_defs(tree):
             if node.name.startswith("__"):
+                continue
+            if name.startswith("noisecontact.langevin.steppers.") and node.name in STEPPER_INTERFACE:
                 continue
             where[node.name].append(f"{name}:{node.lineno}")
     dups = {k: v for k, v in where.items() if len(v) > 1}

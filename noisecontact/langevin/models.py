@@ -151,12 +151,6 @@ def _thermal_curvature(c, x1, x2, beta, x_wall, in_y: bool) -> float:
     return float(k.max())
 
 
-def polynomial_slope(e, x):
-    """d/dx of e5 x^5 + e3 x^3 + e2 x^2 + e1 x + em / x (numpy; the landscape's
-    polynomial form, here for the compliance derivative of eq. A4's inertia)."""
-    return sum(p * e[i] * x ** (p - 1) for i, p in enumerate((5, 3, 2, 1, -1)))
-
-
 def _row_landscape(setup, s):
     ls = setup.landscape
     sa = np.array([s])
@@ -221,7 +215,7 @@ def _build_contact(setup, opts, s: float, K: float) -> LangevinProblem:
     eps_c = setup.m * ls.energy_scale / (ls.critical_load**2 * tau_c**2)
     x_hi = xw if math.isfinite(xw) else _thermal_edge(c, x2, beta_c)
     xs = np.linspace(x1, x_hi, 257)
-    d = polynomial_slope(e, xs)
+    d = reduced_force(e, xs)  # the compliance slope: the same power sum, coefficients e
     mu = eps_c * d * d
     kk = np.abs(reduced_curvature(c, xs))
     tmin = float(np.min(np.minimum(mu / xs, np.sqrt(mu / np.maximum(kk, 1e-300)))))

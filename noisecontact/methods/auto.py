@@ -35,8 +35,8 @@ from .langevin import LANGEVIN, langevin_cost
 def _serving_methods() -> dict[str, Method]:
     """The methods auto hands rows to, by name (imported directly, not through the
     methods table, which lists auto itself)."""
-    from ..rates.contact_mfpt import MFPT_CONTACT
-    from ..rates.mfpt import MFPT
+    from .mfpt import MFPT
+    from .mfpt_contact import MFPT_CONTACT
 
     return {m.name: m for m in (MFPT, MFPT_CONTACT, LANGEVIN, AMS)}
 

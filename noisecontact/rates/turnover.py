@@ -79,7 +79,7 @@ def barrier_orbit_action(landscape, s) -> np.ndarray:
     return out
 
 
-def log_tst_rate(landscape, s, beta, eps) -> np.ndarray:
+def reduced_log_tst_rate(landscape, s, beta, eps) -> np.ndarray:
     """ln(nu_TST tau0): sqrt(kT/(2 pi m)) / Z_well * e^{-Delta U/kT} in model units."""
     s = np.atleast_1d(np.asarray(s, dtype=float))
     beta = np.broadcast_to(np.asarray(beta, dtype=float), s.shape)
@@ -105,7 +105,7 @@ def turnover_log_rate(landscape, s, beta, eps) -> dict:
     kappa = r / (np.sqrt(0.25 + r * r) + 0.5)
     delta = beta * barrier_orbit_action(landscape, s) / np.sqrt(eps)
     log_A = log_depopulation_factor(delta)
-    log_rate = log_A + np.log(kappa) + log_tst_rate(landscape, s, beta, eps)
+    log_rate = log_A + np.log(kappa) + reduced_log_tst_rate(landscape, s, beta, eps)
     return {"log_rate": log_rate, "log_A": log_A, "delta": delta, "kappa": kappa, "damping_ratio": r}
 
 

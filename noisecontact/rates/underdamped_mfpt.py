@@ -410,7 +410,7 @@ class _Factor:
         return x
 
 
-def _solve(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
+def _solve_grid(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
     K, out = _assemble(G)
     pi = G.pi
     S = sp.diags(1.0 / pi) @ K
@@ -463,7 +463,7 @@ def _solve(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
 
 def solve_point(c, x1, x2, b, x_wall, beta, eps, nx, nw, want_qs=True) -> UnderdampedPoint:
     """One solve of the discretised problem (a-time units); see the module docstring."""
-    return _solve(_Grid(c, x1, x2, b, x_wall, beta, eps, nx, nw), want_qs)
+    return _solve_grid(_Grid(c, x1, x2, b, x_wall, beta, eps, nx, nw), want_qs)
 
 
 def grid_sizes(damping_ratio: float, resolution: float = 1.0) -> tuple[int, int]:

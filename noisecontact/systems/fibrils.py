@@ -20,10 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping
 
-import numpy as np
 
 from ..errors import ConfigError
-from ..readers import check_keys, join, read_bool, read_choice, read_float, read_int
+from ..readers import check_keys, read_bool, read_choice, read_float, read_int
 from ..rates.fibrils import SINGLE_RATES, endpoint_exponent
 from ..rows import TaskRows
 from .contact import CONTACT_KEYS, ContactSetup, parse_contact_system

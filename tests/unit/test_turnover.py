@@ -59,11 +59,11 @@ def _beta_eps(ls, s, barrier, r):
 def test_reduces_to_moderate_friction_and_energy_diffusion():
     beta, eps = _beta_eps(SPHERE, 0.5, 20.0, 0.05)
     t = T.turnover_log_rate(SPHERE, np.array([0.5]), beta, eps)
-    moderate = math.log(t["kappa"][0]) + T.log_tst_rate(SPHERE, np.array([0.5]), beta, eps)[0]
+    moderate = math.log(t["kappa"][0]) + T.reduced_log_tst_rate(SPHERE, np.array([0.5]), beta, eps)[0]
     assert abs(t["log_rate"][0] - moderate) < 1e-12  # A = 1 to round-off at strong friction
     beta, eps = _beta_eps(FLAT, 0.5, 20.0, 1e4)
     t = T.turnover_log_rate(FLAT, np.array([0.5]), beta, eps)
-    diffusion = math.log(t["delta"][0]) + T.log_tst_rate(FLAT, np.array([0.5]), beta, eps)[0]
+    diffusion = math.log(t["delta"][0]) + T.reduced_log_tst_rate(FLAT, np.array([0.5]), beta, eps)[0]
     assert t["delta"][0] < 0.01
     assert abs(t["log_rate"][0] - diffusion) < 0.1  # A ~ Delta (1 - 0.82 sqrt(Delta))
 

@@ -15,33 +15,23 @@ import math
 import numba as nb
 import numpy as np
 
+from ...contact import power_sum
 from ..rng import next_double, normal
+from ..steppers import FASTMATH
 from ..steppers import contact as ct
 from ..steppers import overdamped as od
 from ..steppers import underdamped as ud
 from .levels import select_level
 from .params import SCORE_ENERGY_UNDERDAMPED, SCORE_POSITION, SCORE_PROJECTED
 
-_FM = {"contract", "arcp", "nsz", "afn", "reassoc"}
 QMAX = od.QMAX
-#: the engine's guarded overdamped steps as module globals (so the kernels below cache):
-#: _S<model><scheme>, model 0 = x, 1 = y; scheme 0 = Euler, 1 = Heun.  Kernel argument
-#: `step` selects one: step = 2 * model + scheme.
-_S00, _S01, _S10, _S11 = (od.STEPS[(m, sc)][1] for m in (0, 1) for sc in (0, 1))
-
-
-@nb.njit(inline="always", error_model="numpy", fastmath=_FM)
-def landscape_energy(x, c):
-    """u(x) = c5 x^5 + c3 x^3 + c2 x^2 + c1 x + cm / x, the landscape polynomial (eq. 7;
-    the inline copy the energy score uses)."""
-    return c[0] * x**5 + c[1] * x**3 + c[2] * x * x + c[3] * x + c[4] / x
 
 
 #: the projected score stays below 1 until the walker is actually absorbed
 _ZCAP = 0.999
 
 
-@nb.njit(inline="always", error_model="numpy", fastmath=_FM)
+@nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 def score(q, v, p, q0, den):
     """Reaction coordinate in [0, 1]: position (q0 - q) / (q0 - b); with an energy score
     (p.score = SCORE_ENERGY_*), on the well side x >= x1 it is z_b min(1, (H - u2) / du),
@@ -57,7 +47,7 @@ def score(q, v, p, q0, den):
     if p.score == SCORE_POSITION or q < p.x1:
         return sp
     x = q
-    u = landscape_energy(x, p.c)
+    u = power_sum.u(x, p.c[0], p.c[1], p.c[2], p.c[3], p.c[4])
     if p.score == SCORE_ENERGY_UNDERDAMPED:
         kin = 0.5 * p.eps * v * v
     else:  # contact: momentum v = mu(x) x', kinetic energy v^2 / (2 mu)
@@ -66,10 +56,11 @@ def score(q, v, p, q0, den):
     return p.zb * min(1.0, max(0.0, e))
 
 
-@nb.njit(inline="always", error_model="numpy", fastmath=_FM)
+@nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 def one_step(fam, step, q, v, st, p):
-    """Family 0: the engine's guarded overdamped step (`steppers.overdamped.STEPS[..][1]`,
-    identical to its fast step wherever the guard is inactive), then the engine's exact
+    """Family 0: the engine's guarded overdamped step (`steppers.overdamped.guarded_step`,
+    `step` = 2 * model + scheme; model 0 = x, 1 = y; scheme 0 = Euler, 1 = Heun), which
+    agrees with its fast step to rounding wherever the guard is inactive, then the engine's exact
     reflection at a wall (Lepingle) and Brownian-bridge absorption, in the same order
     as the slow path of `steppers.overdamped.run_batch`.  Family 1: BAOAB
     (`steppers.underdamped.step`), family 2: `steppers.contact.step`, absorbed when x <= b."""
@@ -82,13 +73,13 @@ def one_step(fam, step, q, v, st, p):
         sig = p.sig
         ito, qmin, dt, th = p.ito_beta, p.qmin, p.dt, p.theta
         if step == 1:
-            qn = _S01(q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od.guarded_step(0, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         elif step == 3:
-            qn = _S11(q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od.guarded_step(1, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         elif step == 0:
-            qn = _S00(q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od.guarded_step(0, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         else:
-            qn = _S10(q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od.guarded_step(1, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         if (qw - q) * (qw - qn) * idd < QMAX:
             u = next_double(st, 0)
             d = qn - q
@@ -110,7 +101,7 @@ def one_step(fam, step, q, v, st, p):
     return xx, pp, xx <= b
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def flux_run(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, out):
     """Sample Sigma entries.  out: [n_fail, fail_steps, n_success, t0_steps, n_t0, steps,
     n_entries, success_steps] (floats).  Stops after n_cycles entries or max_steps."""
@@ -171,7 +162,7 @@ def flux_run(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, ou
     out[7] = succ_steps
 
 
-@nb.njit(inline="always", error_model="numpy", fastmath=_FM)
+@nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 def simulate(i, fam, step, p, q0, den, zA, st, rq, rv, rs, ra, nrec, mx, max_steps, steps0):
     """Continue particle i from its last record until A or absorption.
     Returns (steps used, code): code 0 done, 1 record buffer full, 2 step budget."""
@@ -221,7 +212,7 @@ def simulate(i, fam, step, p, q0, den, zA, st, rq, rv, rs, ra, nrec, mx, max_ste
             return n, 2
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FM)
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ams_run(fam, step, p, q0, zA, N, k, ent_q, ent_v, n_ent, max_steps, max_iter, st,
             rq, rv, rs, ra, nrec, mx, out):
     """One AMS run for p = P(absorbed before A | Sigma entry).

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import numba as nb
 
-_FM = {"contract", "arcp", "nsz", "afn", "reassoc"}
+from ..steppers import FASTMATH
 
 
-@nb.njit(inline="always", error_model="numpy", fastmath=_FM)
+
+@nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 def select_level(mx, k, srt, surv):
     """Level step on the running maxima mx (N,), killing at least k of them.
 

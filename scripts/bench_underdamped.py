@@ -61,7 +61,7 @@ def _point(geo, s, barrier, r):
 def baoab_cost(cfg, K, s, target, seed=5):
     opts = parse_langevin({"model": "underdamped", "target_rel_error": target, "store_waiting_times": False})
     c0 = time.process_time()
-    out = ensemble.run_row(cfg.setup, opts, seed, 0, s, K)
+    out = ensemble.run_langevin_row(cfg.setup, opts, seed, 0, s, K)
     cpu = time.process_time() - c0
     per_step = cpu / out["n_steps"]
     steps_per_traj = out["n_steps"] / out["n_trajectories"]

@@ -33,6 +33,16 @@ def _mfpt_contact() -> Method:
     return MFPT_CONTACT
 
 
+def _mfpt_underdamped() -> Method:
+    from .underdamped import MFPT_UNDERDAMPED
+    return MFPT_UNDERDAMPED
+
+
+def _kramers_turnover() -> Method:
+    from .underdamped import KRAMERS_TURNOVER
+    return KRAMERS_TURNOVER
+
+
 def _langevin() -> Method:
     from .langevin import LANGEVIN
     return LANGEVIN
@@ -74,6 +84,8 @@ METHODS: dict[str, Callable[[], Method]] = {
     "kramers_moderate": _kramers_moderate,
     "mfpt": _mfpt,
     "mfpt_contact": _mfpt_contact,
+    "mfpt_underdamped": _mfpt_underdamped,
+    "kramers_turnover": _kramers_turnover,
     "langevin": _langevin,
     "ams": _ams,
     "auto": _auto,

@@ -161,7 +161,7 @@ def test_agrees_with_brute_force_langevin(geo, r):
     setup = cfg.setup
     K = float(cfg.grid().K[0])
     opts = parse_langevin({"model": "underdamped", "target_rel_error": 0.03, "store_waiting_times": False})
-    L = ensemble.run_row(setup, opts, 7, 0, 0.5, K)
+    L = ensemble.run_langevin_row(setup, opts, 7, 0, 0.5, K)
     assert L["stop_reason"] == "target"
     beta = setup.landscape.energy_scale / float(setup.kT_eff(K))
     eps = setup.tau_L / setup.time_scale

@@ -1,0 +1,82 @@
+"""Methods `mfpt_underdamped` (the exact mean first-passage time of the underdamped
+a-coordinate model, by a Boltzmann-exact phase-space solver) and `kramers_turnover`
+(Mel'nikov-Meshkov's turnover rate): adapters over `rates.underdamped_mfpt` and
+`rates.turnover`."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..rates.common import contact_scales, rate_columns
+from ..rates.turnover import contact_turnover_rates
+from ..rates.underdamped_mfpt import contact_underdamped_rates, underdamped_cpu_seconds
+from .base import COMMON_COLUMNS, Method, MethodResult
+
+#: the relative accuracy the solver aims at; rows whose own estimate exceeds it are named
+#: in a warning (the weak-friction energy-diffusion layer, docs/rates.md)
+TARGET_REL_ERROR = 1e-3
+#: omega_b tau_L range over which the solver is validated (tests/unit/test_underdamped_mfpt.py)
+VALIDATED_DAMPING = (0.002, 100.0)
+
+MFPT_UNDERDAMPED_COLUMNS = dict(COMMON_COLUMNS, rate_qs="1/s", log_rate_qs="ln(1/s)",
+                                rate_error_estimate="1", rate_qs_error_estimate="1")
+KRAMERS_TURNOVER_COLUMNS = dict(COMMON_COLUMNS, log_depopulation_factor="1", delta="1",
+                                kramers_kappa="1")
+
+
+def _accuracy_warnings(columns) -> list[str]:
+    """Row-independent texts (the runner deduplicates warnings across work units)."""
+    out = []
+    if np.any(columns["rate_error_estimate"] > TARGET_REL_ERROR):
+        out.append(f"mfpt_underdamped: some rows have an estimated relative error above {TARGET_REL_ERROR:g} "
+                   "(weak friction: the energy-diffusion layer is not resolved to that accuracy yet); "
+                   "see the rate_error_estimate column")
+    lo, hi = VALIDATED_DAMPING
+    r = columns["damping_ratio"]
+    if np.any((r < lo) | (r > hi)):
+        out.append(f"mfpt_underdamped: omega_b*tau_L outside the validated range [{lo:g}, {hi:g}] "
+                   "in some rows (see the damping_ratio column)")
+    return out
+
+
+def run_mfpt_underdamped(config, rows) -> MethodResult:
+    setup = config.setup
+    _du, _beta, _k1, _k2, columns = contact_scales(setup, rows)
+    ud = contact_underdamped_rates(setup, rows)
+    columns.update(rate_columns(ud["log_rate"]))
+    with np.errstate(under="ignore", over="ignore"):
+        columns["rate_qs"] = np.exp(ud["log_rate_qs"])
+    columns["log_rate_qs"] = np.asarray(ud["log_rate_qs"], dtype=float)
+    columns["rate_error_estimate"] = np.asarray(ud["rate_error_estimate"], dtype=float)
+    columns["rate_qs_error_estimate"] = np.asarray(ud["rate_qs_error_estimate"], dtype=float)
+    return MethodResult(columns, warnings=_accuracy_warnings(columns))
+
+
+def mfpt_underdamped_cost(config, rows):
+    _du, _beta, _k1, _k2, columns = contact_scales(config.setup, rows)
+    return underdamped_cpu_seconds(columns["damping_ratio"])
+
+
+def run_kramers_turnover(config, rows) -> MethodResult:
+    setup = config.setup
+    _du, _beta, _k1, _k2, columns = contact_scales(setup, rows)
+    t = contact_turnover_rates(setup, rows)
+    columns.update(rate_columns(t["log_rate"]))
+    columns["log_depopulation_factor"] = np.asarray(t["log_A"], dtype=float)
+    columns["delta"] = np.asarray(t["delta"], dtype=float)
+    columns["kramers_kappa"] = np.asarray(t["kappa"], dtype=float)
+    return MethodResult(columns)
+
+
+def kramers_turnover_cost(config, rows):
+    return np.full(len(rows), 2e-3)
+
+
+MFPT_UNDERDAMPED = Method("mfpt_underdamped", run_mfpt_underdamped, MFPT_UNDERDAMPED_COLUMNS,
+                          cost=mfpt_underdamped_cost, batch_size=1,
+                          description="mean first-passage time of the underdamped a-coordinate model "
+                                      "(phase-space solver, Boltzmann-exact), rate = 1/MFPT; also the "
+                                      "quasi-stationary rate and error estimates")
+KRAMERS_TURNOVER = Method("kramers_turnover", run_kramers_turnover, KRAMERS_TURNOVER_COLUMNS,
+                          cost=kramers_turnover_cost, batch_size=256,
+                          description="Mel'nikov-Meshkov turnover rate: kramers_moderate times the "
+                                      "depopulation factor A(Delta)")

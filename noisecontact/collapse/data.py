@@ -80,9 +80,6 @@ class RateTable:
                        log_stderr=None if self.log_stderr is None else self.log_stderr[keep],
                        notes=tuple(notes))
 
-    def unweighted(self) -> "RateTable":
-        return replace(self, log_stderr=None)
-
     def describe(self) -> dict:
         loads, _ = self.groups()
         out = {"source": self.source, "kind": self.kind, "method": self.method, "load_name": self.load_name,

@@ -15,7 +15,7 @@ import numpy as np
 from ._version import __version__
 from .cli_collapse import collapse, landscape, plot
 from .cli_merge import merge
-from .collapse.saved import saved_fits
+from .store.fits import saved_fits
 from .errors import InputError, Interrupted
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2

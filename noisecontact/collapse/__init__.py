@@ -12,7 +12,7 @@ from .fitting import fit
 from .models import COLLAPSE_MODELS, ModelSpec
 from .problem import CollapseProblem, prepare_problem
 from .result import FitResult
-from .saved import read_saved_fit, save_fit, saved_fits
+from ..store.fits import read_saved_fit, save_fit, saved_fits
 
 __all__ = ["RateTable", "load_table", "ModelSpec", "COLLAPSE_MODELS", "CollapseProblem", "prepare_problem", "fit",
            "FitResult", "compare", "compare_to_dict", "standard_variants", "save_fit", "saved_fits", "read_saved_fit"]

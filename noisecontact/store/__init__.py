@@ -6,6 +6,7 @@
     writer.py   `ResultsWriter`: commits a sweep's rows to the journal, assembles the file
     reader.py   `open_results_file`, `read_results`, `read_ragged`
     merge.py    `merge_parts`: the shards of one sweep -> one results file
+    fits.py     collapse fits saved into a results file (`save_fit`, `saved_fits`, `read_saved_fit`)
 
 The store imports nothing from `sweep`: the sweep decides what to compute and hands the
 rows to the store.

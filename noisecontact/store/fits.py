@@ -1,4 +1,6 @@
-"""Collapse fits saved into a results file: /collapse/<variant>/<method>.
+"""Collapse fits saved into a results file: /collapse/<variant>/<method> (the store's part
+of `collapse --save`; it needs only the fit's `to_dict()` and `spec`, so reading saved
+fits, as `noisecontact info` does, imports none of the fitting code).
 
 `save_fit` (what `collapse --save` does) writes the fit's JSON (`FitResult.to_dict`) as
 the group's `json` attribute, and the headline numbers as attributes (value, stderr,
@@ -14,14 +16,13 @@ import json
 import h5py
 import numpy as np
 
+from .._version import __version__
 from ..errors import InputError
+from .reader import open_results_file
 
 
 def save_fit(path, fit, method) -> str:
     """Write `fit` under /collapse/<variant>/<method> (replacing an earlier fit there); returns the key."""
-    from .._version import __version__
-    from ..store import open_results_file
-
     try:
         h5 = open_results_file(path, "a")
     except OSError as exc:  # pragma: no cover - permission problems

@@ -31,8 +31,7 @@ from .langevin.rng import normal_block as _rng_normal_block
 
 __all__ = ["SPHERE", "FLAT", "CONE", "GEOMETRIES", "PARTICLE", "ROLLING", "Verbatim", "flow",
            "config_yaml", "build_config", "fibrils_yaml", "rolling_yaml",
-           "nested_quad_log_mfpt", "direct_log_J", "fill_normals", "fill_normals_block", "well_action",
-           "melnikov_factor"]
+           "nested_quad_log_mfpt", "direct_log_J", "fill_normals", "fill_normals_block"]
 
 #: the paper's sphere (R = 100 um, E* = 1 MPa, W = 40 mJ/m^2) and the flat punch and cone
 #: the tests use beside it
@@ -217,43 +216,3 @@ def fill_normals_block(s, out):
     for j in range(n):
         _rng_normal_block(s, z, raw)
         out[j, :] = z
-
-
-def well_action(landscape, s: float, m: float) -> float:
-    """J = closed integral of p dx (J s) of the orbit in the well at the barrier energy,
-    for a particle of mass m on the contact landscape at reduced load s (sphere or cone:
-    the well must be a parabola, not the flat punch's wall)."""
-    from scipy import integrate, optimize
-
-    c = [float(v) for v in landscape.coefficients(np.array([s]))[0]]
-    eq = landscape.equilibria(np.array([s]))
-    x1, x2 = float(eq.x1[0]), float(eq.x2[0])
-
-    def u(x):
-        return c[0] * x**5 + c[1] * x**3 + c[2] * x**2 + c[3] * x + c[4] / x
-
-    u1 = u(x1)
-    hi = x2 + 1.0
-    while u(hi) < u1:
-        hi *= 2.0
-    x_turn = optimize.brentq(lambda x: u(x) - u1, x2, hi, xtol=1e-14)
-    half = integrate.quad(lambda x: math.sqrt(max(u1 - u(x), 0.0)), x1, x_turn, limit=200, epsrel=1e-10)[0]
-    return 2.0 * landscape.length_scale * math.sqrt(2.0 * m * landscape.energy_scale) * half
-
-
-def melnikov_factor(delta: float) -> float:
-    """Mel'nikov and Meshkov's depopulation factor A(Delta), Delta = gamma J(E_b) / kT:
-
-        A = exp[(1/2 pi) int ln(1 - exp(-Delta (y^2 + 1/4))) / (y^2 + 1/4) dy]  (y over R),
-
-    A -> Delta at weak friction (Kramers' energy-diffusion rate Delta nu_TST) and -> 1 at
-    strong friction; A times Kramers' spatial-diffusion rate is the turnover rate, exact
-    as the barrier grows (Mel'nikov & Meshkov, J. Chem. Phys. 85, 1018 (1986))."""
-    from scipy import integrate
-
-    def integrand(y):
-        w = y * y + 0.25
-        return math.log(-math.expm1(-delta * w)) / w
-
-    val = integrate.quad(integrand, 0.0, math.inf, limit=400, epsrel=1e-10)[0]  # even in y
-    return math.exp(val / math.pi)

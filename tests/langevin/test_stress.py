@@ -13,7 +13,6 @@ from noisecontact.contact import Sphere
 from noisecontact.langevin import rng
 from noisecontact.langevin.steppers import overdamped as od
 from noisecontact.methods import get_method
-from noisecontact.testing import melnikov_factor, well_action
 
 EXTREMES = [(0.97, 3.0), (0.03, 4.0), (0.5, 0.05)]  # (P/Pc, barrier/kT)
 
@@ -56,11 +55,12 @@ def test_underdamped_paper_parameters_strong_noise_and_near_pc(config_factory):
       theory at weak friction, the upper bound of any escape rate over the barrier;
     - at 3 kT it agrees with an independent reference, the Mel'nikov-Meshkov turnover
       rate A(Delta) x kramers_moderate (Delta = J(E_b) / (tau_L kT), J the well's action
-      at the barrier energy, by quadrature), within a factor 1.5: the turnover formula is
+      at the barrier energy; method kramers_turnover), within a factor 1.5: the turnover formula is
       the large-barrier limit and its corrections are O(kT / dU) = 1/3 here (measured:
       Langevin / turnover = 0.82 and 0.88), and the 5% statistics add < 20%.  Friction
       or mass wrong by a factor 2 moves the rate by ~1.7 and fails."""
-    cfg = config_factory("sphere", loads=(0.5, 0.97), barriers=(0.05, 3.0), methods=("langevin", "kramers_moderate"),
+    cfg = config_factory("sphere", loads=(0.5, 0.97), barriers=(0.05, 3.0),
+                         methods=("langevin", "kramers_moderate", "kramers_turnover"),
                          langevin="model: underdamped, target_rel_error: 0.05")
     rows = cfg.grid()
     L = get_method("langevin").run(cfg, rows).columns
@@ -77,11 +77,11 @@ def test_underdamped_paper_parameters_strong_noise_and_near_pc(config_factory):
     se = 1 / np.sqrt(L["n_events"])
     assert np.all(L["damping_ratio"][high] > 10)  # deep in the weak-friction regime
     assert np.all((L["rate"] * (1 - 4 * se))[high] < km[high])
-    st = cfg.setup
+    # Mel'nikov-Meshkov (kramers_turnover; its A(Delta) and orbit action are checked against
+    # adaptive quadrature in tests/unit/test_turnover.py)
+    turnover = get_method("kramers_turnover").run(cfg, rows).columns["rate"]
     for i in np.flatnonzero(high):
-        delta = well_action(st.landscape, float(rows.reduced_load[i]), st.m) / (st.tau_L * L["kT_eff"][i])
-        turnover = melnikov_factor(delta) * km[i]
-        assert abs(math.log(L["rate"][i] / turnover)) < math.log(1.5), (i, L["rate"][i], turnover, delta)
+        assert abs(math.log(L["rate"][i] / turnover[i])) < math.log(1.5), (i, L["rate"][i], turnover[i])
 
 
 def test_weak_noise_censors_and_reports_a_bound(config_factory):

@@ -43,9 +43,8 @@ def run_mfpt_underdamped(config, rows) -> MethodResult:
     _du, _beta, _k1, _k2, columns = contact_scales(setup, rows)
     ud = contact_underdamped_rates(setup, rows)
     columns.update(rate_columns(ud["log_rate"]))
-    with np.errstate(under="ignore", over="ignore"):
-        columns["rate_qs"] = np.exp(ud["log_rate_qs"])
-    columns["log_rate_qs"] = np.asarray(ud["log_rate_qs"], dtype=float)
+    qs = rate_columns(ud["log_rate_qs"])
+    columns["rate_qs"], columns["log_rate_qs"] = qs["rate"], qs["log_rate"]
     columns["rate_error_estimate"] = np.asarray(ud["rate_error_estimate"], dtype=float)
     columns["rate_qs_error_estimate"] = np.asarray(ud["rate_qs_error_estimate"], dtype=float)
     return MethodResult(columns, warnings=_accuracy_warnings(columns))

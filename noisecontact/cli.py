@@ -16,7 +16,7 @@ from ._version import __version__
 from .cli_collapse import collapse, landscape, plot
 from .cli_merge import merge
 from .store.fits import saved_fits
-from .errors import InputError, Interrupted
+from .errors import InputError, Interrupted, RunError
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
 #: exit code of a sweep stopped by SIGTERM/SIGINT after committing its finished rows
@@ -62,6 +62,7 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
     from .sweep.run import check_output, plan, run_sweep
     from .sweep.executors import default_workers
     from .sweep.shard import parse_shard
+    from .store import describe_rows
 
     if resume and overwrite:
         _fail_input("--resume and --overwrite contradict each other; pick one")
@@ -99,15 +100,23 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
         click.echo(f"estimate {total:.3g} CPU-s, ~{total / w:.3g} s wall on {w} worker(s)")
         click.echo(f"output   {out} (not written: dry run)")
         return
-    done = check_output(out, config, shard, overwrite=overwrite, resume=resume)
+    done = check_output(out, config, shard, overwrite=overwrite, resume=resume, config_path=config_path)
     if done is not None:
         if not quiet:
             click.echo(done, err=True)
         return
+    report: dict = {}
     path = run_sweep(config, out, workers=workers, overwrite=overwrite, quiet=quiet, resume=resume,
-                     shard=shard, max_batch=max_batch)
+                     shard=shard, max_batch=max_batch, report=report)
     if not quiet:
         click.echo(f"wrote {path}", err=True)
+    failed = report.get("failed") or {}
+    if failed:
+        n = sum(len(r) for r in failed.values())
+        which = "; ".join(f"{m}: rows {describe_rows(r)}" for m, r in failed.items())
+        raise RunError(f"{n} of {report.get('n_target')} (method, row) results failed ({which}); they are stored "
+                       f"with status = error and their reason in the error column of {path}, everything else "
+                       "is complete")
 
 
 # ----------------------------------------------------------------------------------
@@ -173,6 +182,11 @@ def main(argv=None) -> int:
     except Interrupted as exc:
         click.echo(f"interrupted: {exc}", err=True)
         return EXIT_INTERRUPTED
+    except RunError as exc:  # a runtime failure with a complete message (committed work kept)
+        if os.environ.get("NOISECONTACT_DEBUG"):
+            raise
+        click.echo(f"error: {exc}", err=True)
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         click.echo("interrupted", err=True)
         return 130

@@ -15,3 +15,8 @@ class ConfigError(InputError):
 
 class Interrupted(Exception):
     """A sweep stopped early on SIGTERM/SIGINT after committing its finished work."""
+
+
+class RunError(Exception):
+    """A runtime failure whose message is complete and says what to do (exit code 1, one
+    line): e.g. a full disk during a sweep, whose committed work stays for --resume."""

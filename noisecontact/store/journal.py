@@ -55,19 +55,33 @@ def fsync_dir(path) -> None:
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write `data` to `path` so that `path` never exists half-written."""
+    """Write `data` to `path` so that `path` never exists half-written.  On failure (a full
+    disk: OSError with errno ENOSPC and filename = `path`) nothing is left behind."""
     path = Path(path)
     tmp = path.with_name(f".tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}-{path.name}")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
     try:
-        view = memoryview(data)
-        while view:
-            n = os.write(fd, view)
-            view = view[n:]
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-    os.replace(tmp, path)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        try:
+            view = memoryview(data)
+            while view:
+                n = os.write(fd, view)
+                view = view[n:]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise OSError(exc.errno, exc.strerror, str(path)) from exc
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
     fsync_dir(path.parent)
 
 
@@ -82,19 +96,32 @@ class Journal:
         self.root = Path(root)
         self.units = self.root / UNITS
 
+    @staticmethod
+    def looks_like(root) -> bool:
+        """Whether `root` is a journal this code wrote (a directory holding header.json and
+        nothing but units/, lock and temporaries): only those are ever deleted."""
+        root = Path(root)
+        if not root.is_dir() or root.is_symlink() or not (root / HEADER).is_file():
+            return False
+        return all(p.name in (HEADER, UNITS, "lock") or p.name.startswith(".tmp-") for p in root.iterdir())
+
     # --------------------------------------------------------------------------
     @staticmethod
     def create(root: Path, header: dict) -> "Journal":
         root = Path(root)
         tmp = root.with_name(f".tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}-{root.name}")
-        (tmp / UNITS).mkdir(parents=True)
-        atomic_write_bytes(tmp / HEADER, json.dumps(header, indent=1, sort_keys=True).encode())
-        fsync_dir(tmp / UNITS)
+        import shutil
+
+        try:
+            (tmp / UNITS).mkdir(parents=True)
+            atomic_write_bytes(tmp / HEADER, json.dumps(header, indent=1, sort_keys=True).encode())
+            fsync_dir(tmp / UNITS)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)  # e.g. a full disk: leave nothing behind
+            raise
         try:
             os.replace(tmp, root)  # the journal appears complete with its header, or not at all
         except OSError:
-            import shutil
-
             shutil.rmtree(tmp, ignore_errors=True)
             raise InputError(f"{root}: another sweep created this journal at the same moment; "
                              "run one sweep per output file") from None
@@ -129,11 +156,16 @@ class Journal:
     def header(self) -> dict:
         path = self.root / HEADER
         try:
-            return json.loads(path.read_bytes())
+            header = json.loads(path.read_bytes())
         except FileNotFoundError:
             raise InputError(f"{self.root}: not a sweep journal (no {HEADER}); remove it or pass --overwrite") from None
         except (OSError, ValueError) as exc:
-            raise InputError(f"{path}: unreadable journal header ({exc}); pass --overwrite to start over") from None
+            why = str(exc).splitlines()[0][:80] if str(exc) else type(exc).__name__
+            raise InputError(f"{path}: unreadable journal header ({why}); pass --overwrite to start over") from None
+        if not isinstance(header, dict):
+            raise InputError(f"{path}: unreadable journal header (a JSON {type(header).__name__}, not an object); "
+                             "pass --overwrite to start over")
+        return header
 
     # --------------------------------------------------------------------------
     def write(self, method: str, index: np.ndarray, result, config_sha256: str) -> Path:

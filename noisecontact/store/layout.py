@@ -32,6 +32,7 @@ bit-identical for the same rows.
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,20 +50,53 @@ PARTIAL_SUFFIX = ".partial"
 JOURNAL_SUFFIX = ".partial.d"
 
 
+#: the longest file name most file systems allow (bytes); `name_max` asks the file system
+NAME_MAX = 255
+#: output names longer than this (bytes) get short internal names (journal, partial,
+#: temporaries): `<prefix>~<sha256[:16]>` instead of `<name>`, so that every name the
+#: sweep creates next to the output fits in NAME_MAX however long the output's name is
+_LONG_NAME = NAME_MAX - 48
+
+
+def name_max(directory) -> int:
+    """The file system's limit on one file name (bytes) in `directory` (NAME_MAX if unknown)."""
+    try:
+        return int(os.pathconf(directory, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return NAME_MAX
+
+
+def _internal_stem(path: Path) -> str:
+    name = path.name
+    if len(name.encode()) <= _LONG_NAME:
+        return name
+    import hashlib
+
+    prefix = name
+    while len(prefix.encode()) > 120:
+        prefix = prefix[:-1]
+    return f"{prefix}~{hashlib.sha256(name.encode()).hexdigest()[:16]}"
+
+
 def partial_path(path) -> Path:
     """Where the final HDF5 file is assembled before its atomic rename."""
     path = Path(path)
-    return path.with_name(path.name + PARTIAL_SUFFIX)
+    return path.with_name(_internal_stem(path) + PARTIAL_SUFFIX)
 
 
 def journal_path(path) -> Path:
     """The crash-safe journal of an unfinished sweep writing `path`."""
     path = Path(path)
-    return path.with_name(path.name + JOURNAL_SUFFIX)
+    return path.with_name(_internal_stem(path) + JOURNAL_SUFFIX)
 
 
 def has_partial(path) -> bool:
     return partial_path(path).exists() or journal_path(path).exists()
+
+
+#: the `status` column of every method: b"ok", or b"error" for a row whose computation
+#: raised (its `error` column says why, its other columns hold fill values)
+STATUS_OK, STATUS_ERROR = b"ok", b"error"
 
 
 def fill_value(dtype: np.dtype):
@@ -77,6 +111,119 @@ def fill_value(dtype: np.dtype):
 
 def string_array(items) -> np.ndarray:
     return np.array([str(x) for x in items], dtype=h5py.string_dtype())
+
+
+# ----------------------------------------------------------------------------------
+# writing HDF5 so that a full disk is an exception, never a crash
+
+#: errno values of a full or failing device (ENOSPC, EDQUOT, EFBIG, EIO): transient
+#: trouble with the storage, not with the data; the sweep keeps its journal on them
+DISK_ERRNOS = tuple(getattr(errno, n) for n in ("ENOSPC", "EDQUOT", "EFBIG", "EIO") if hasattr(errno, n))
+
+
+def disk_error(exc: BaseException) -> OSError | None:
+    """`exc` (or the OSError it was raised from) if it reports a full or failing device."""
+    while exc is not None:
+        if isinstance(exc, OSError) and exc.errno in DISK_ERRNOS:
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+class FailSoftFile:
+    """The file object h5py writes through (its 'fileobj' driver) instead of its own I/O.
+
+    HDF5 does not survive a failed write: after ENOSPC during a write or a metadata flush
+    it raises from object destructors ("Can't decrement id ref count") and the process
+    later dies with a segmentation fault (measured: exit 139 on a full tmpfs).  So HDF5
+    never sees one here: the first failed write is recorded, that and every later write
+    go to a small in-memory overlay (reads see it, so HDF5 stays consistent), and
+    `check()` - called by the writer between datasets - raises the recorded OSError.
+    HDF5 then closes normally (into the overlay) and the caller deletes the file.
+    """
+
+    def __init__(self, path, *, create: bool = True):
+        self.path = Path(path)
+        flags = os.O_RDWR | (os.O_CREAT | os.O_TRUNC if create else 0)
+        self.fd = os.open(self.path, flags, 0o644)
+        self.pos = 0
+        self.size = os.fstat(self.fd).st_size
+        self.error: OSError | None = None
+        self._overlay: list[tuple[int, bytes]] = []
+
+    def seek(self, pos, whence=0):
+        self.pos = pos if whence == 0 else self.pos + pos if whence == 1 else self.size + pos
+        return self.pos
+
+    def tell(self):
+        return self.pos
+
+    def _failed(self, exc: OSError) -> None:
+        if self.error is None:
+            self.error = OSError(exc.errno, exc.strerror, str(self.path))
+
+    def write(self, data):
+        view = memoryview(data).cast("B")
+        n = view.nbytes
+        if self.error is None:
+            off, rest = self.pos, view
+            try:
+                while rest:
+                    k = os.pwrite(self.fd, rest, off)
+                    rest, off = rest[k:], off + k
+            except OSError as exc:
+                self._failed(exc)
+        if self.error is not None:
+            self._overlay.append((self.pos, bytes(view)))
+        self.pos += n
+        self.size = max(self.size, self.pos)
+        return n
+
+    def read(self, n=-1):
+        n = max(0, self.size - self.pos) if n is None or n < 0 else n
+        data = os.pread(self.fd, n, self.pos)
+        if len(data) < n:  # past the end of what reached the disk: zeros, as sec2 gives
+            data += bytes(n - len(data))
+        if self._overlay:
+            buf, a = bytearray(data), self.pos
+            for off, blob in self._overlay:
+                lo, hi = max(a, off), min(a + n, off + len(blob))
+                if lo < hi:
+                    buf[lo - a:hi - a] = blob[lo - off:hi - off]
+            data = bytes(buf)
+        self.pos += n
+        return data
+
+    def truncate(self, n=None):
+        n = self.pos if n is None else n
+        if self.error is None:
+            try:
+                os.ftruncate(self.fd, n)
+            except OSError as exc:
+                self._failed(exc)
+        self.size = n
+        return n
+
+    def flush(self):
+        pass
+
+    def check(self) -> None:
+        """Raise the first write error (the caller stops writing and deletes the file)."""
+        if self.error is not None:
+            raise self.error
+
+    def fsync(self) -> None:
+        self.check()
+        try:
+            os.fsync(self.fd)
+        except OSError as exc:
+            self._failed(exc)
+            self.check()
+
+    def close(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
 
 
 # ----------------------------------------------------------------------------------
@@ -116,51 +263,74 @@ def write_results(path, *, attrs: dict, grid: dict, grid_attrs: dict, constants:
     fetch_ragged(name, method, row) -> array, or an h5py Dataset of a results file
     (written by this function, so with the same filters and chunks) copied verbatim.  Datasets are created in a fixed order
     from the data alone, so equal data gives equal datasets.
+
+    HDF5 writes through a `FailSoftFile`: a full or failing disk raises the OSError
+    (errno ENOSPC, EDQUOT, EIO, ...; filename = `path`) after HDF5 has closed cleanly, and
+    any failure deletes `path`: it never exists half-written.
     """
     path = Path(path)
-    with h5py.File(path, "w") as h5:
-        a = h5.attrs
-        for key, value in attrs.items():
-            a[key] = value
-        g = h5.create_group("grid")
-        for key, value in grid_attrs.items():
-            g.attrs[key] = value
-        for name, (values, units) in grid.items():
-            ds = g.create_dataset(name, data=np.asarray(values, dtype=float))
-            ds.attrs["units"] = units
-        if shard_rows is not None:
-            h5.create_group("shard").create_dataset("rows", data=np.asarray(shard_rows, dtype=np.int64))
-        if missing_rows is not None:
-            h5.create_group("merge").create_dataset("missing_rows", data=np.asarray(missing_rows, dtype=np.int64))
-        res = h5.create_group("results")
-        for key, value in constants.items():
-            res.attrs[key] = value
-        for m in methods:
-            mg = res.create_group(m.name)
-            mg.attrs["stochastic"] = bool(m.stochastic)
-            mg.attrs["description"] = m.description
-            mg.attrs["warnings"] = string_array(m.warnings)
-            mg.create_dataset("done", data=np.asarray(m.done, dtype="u1"))
-            for name in sorted(m.columns):
-                ds = mg.create_dataset(name, data=m.columns[name])
-                ds.attrs["units"] = m.units.get(name, "")
-        for (rname, method) in sorted(ragged_rows):
-            rg = h5.require_group(rname).require_group(method)
-            for row in ragged_rows[(rname, method)]:
-                arr = fetch_ragged(rname, method, row)
-                if isinstance(arr, h5py.Dataset):  # from another results file (merge):
-                    rg.copy(arr, rg, name=str(int(row)))  # raw chunk copy, no recompression
-                    continue
+    fh = FailSoftFile(path)
+    try:
+        with h5py.File(fh, "w") as h5:
+            _write_layout(h5, fh.check, attrs=attrs, grid=grid, grid_attrs=grid_attrs, constants=constants,
+                          methods=methods, ragged_rows=ragged_rows, fetch_ragged=fetch_ragged,
+                          shard_rows=shard_rows, missing_rows=missing_rows)
+        fh.fsync()
+    except BaseException as exc:
+        fh.close()
+        path.unlink(missing_ok=True)  # never leave a half-written file behind
+        if fh.error is not None and fh.error is not exc:
+            raise fh.error from exc  # HDF5 tripped over the overlay's aftermath: report the cause
+        raise
+    fh.close()
+    return path
+
+
+def _write_layout(h5, check, *, attrs, grid, grid_attrs, constants, methods, ragged_rows, fetch_ragged,
+                  shard_rows, missing_rows) -> None:
+    a = h5.attrs
+    for key, value in attrs.items():
+        a[key] = value
+    g = h5.create_group("grid")
+    for key, value in grid_attrs.items():
+        g.attrs[key] = value
+    for name, (values, units) in grid.items():
+        ds = g.create_dataset(name, data=np.asarray(values, dtype=float))
+        ds.attrs["units"] = units
+    if shard_rows is not None:
+        h5.create_group("shard").create_dataset("rows", data=np.asarray(shard_rows, dtype=np.int64))
+    if missing_rows is not None:
+        h5.create_group("merge").create_dataset("missing_rows", data=np.asarray(missing_rows, dtype=np.int64))
+    check()
+    res = h5.create_group("results")
+    for key, value in constants.items():
+        res.attrs[key] = value
+    for m in methods:
+        mg = res.create_group(m.name)
+        mg.attrs["stochastic"] = bool(m.stochastic)
+        mg.attrs["description"] = m.description
+        mg.attrs["warnings"] = string_array(m.warnings)
+        mg.create_dataset("done", data=np.asarray(m.done, dtype="u1"))
+        for name in sorted(m.columns):
+            ds = mg.create_dataset(name, data=m.columns[name])
+            ds.attrs["units"] = m.units.get(name, "")
+        check()
+    for (rname, method) in sorted(ragged_rows):
+        rg = h5.require_group(rname).require_group(method)
+        for row in ragged_rows[(rname, method)]:
+            arr = fetch_ragged(rname, method, row)
+            if isinstance(arr, h5py.Dataset):  # from another results file (merge):
+                rg.copy(arr, rg, name=str(int(row)))  # raw chunk copy, no recompression
+            else:
                 arr = np.asarray(arr)
                 if arr.size:
                     rg.create_dataset(str(int(row)), data=arr, compression="gzip", compression_opts=4,
                                       shuffle=True)
                 else:
                     rg.create_dataset(str(int(row)), data=arr)
-        h5.flush()
-    with open(path, "rb+") as fh:
-        os.fsync(fh.fileno())
-    return path
+            check()
+    h5.flush()
+    check()
 
 
 def publish(tmp: Path, final: Path) -> Path:

@@ -15,7 +15,7 @@ import numpy as np
 from .._version import __version__
 from ..errors import InputError
 from .journal import JOURNAL_VERSION, CorruptRecord, Journal
-from .layout import (FORMAT, FORMAT_VERSION, MethodData, base_attrs, fill_value, journal_path,
+from .layout import (FORMAT, FORMAT_VERSION, STATUS_ERROR, MethodData, base_attrs, fill_value, journal_path,
                      merge_column_dtype, partial_path, publish, string_array, write_results)
 
 
@@ -58,6 +58,8 @@ class ResultsWriter:
         self._method_warnings: dict[str, list[str]] = {m: [] for m in self.methods}
         self._done = {m: np.zeros(self.n_rows, dtype=bool) for m in self.methods}
         self._records: list[tuple[str, Path, np.ndarray]] = []  # (method, path, index)
+        #: method -> rows committed with status "error" (a runtime failure of that row alone)
+        self.failed: dict[str, list[int]] = {m: [] for m in self.methods}
         self.n_resumed = 0
         self.header = {
             "journal_version": JOURNAL_VERSION,
@@ -82,7 +84,7 @@ class ResultsWriter:
             self._check_header(self.journal.header())
             self._lock = self.journal.lock()
             self._load_journal()
-            self.partial.unlink(missing_ok=True)  # a half-assembled file from a kill at the very end
+            self.discard_partial()  # a half-assembled file from a kill (or a full disk) at the very end
         elif (exists or self.partial.exists()) and not overwrite:
             if exists:
                 os.close(Journal(self.journal_dir).lock())  # a running sweep: say so, not "interrupted"
@@ -90,10 +92,17 @@ class ResultsWriter:
                              "pass --resume to continue it or --overwrite to discard it")
         else:
             if exists:
+                if not Journal.looks_like(self.journal_dir):
+                    raise InputError(f"{self.journal_dir}: in the way of this sweep's journal and not a noisecontact "
+                                     "journal; --overwrite never deletes it: move it away")
                 os.close(Journal(self.journal_dir).lock())  # never delete a running sweep's journal
                 shutil.rmtree(self.journal_dir)
-            self.partial.unlink(missing_ok=True)
-            self.partial.parent.mkdir(parents=True, exist_ok=True)
+            self.discard_partial()
+            try:
+                self.partial.parent.mkdir(parents=True, exist_ok=True)
+            except (FileExistsError, NotADirectoryError):
+                raise InputError(f"{self.path}: cannot create its folder {self.path.parent} "
+                                 "(a file is in the way)") from None
             self.journal = Journal.create(self.journal_dir, self.header)
             self._lock = self.journal.lock()
 
@@ -143,6 +152,8 @@ class ResultsWriter:
             self._done[method][index] = True
             self._records.append((method, path, index))
             self.n_resumed += int(index.size)
+            if "c.status" in npz.files:
+                self._note_failed(method, index, npz["c.status"])
             for w in meta.get("warnings", []):
                 self.warn(w, method)
 
@@ -167,8 +178,19 @@ class ResultsWriter:
         path = self.journal.write(method, index, result, self.config.sha256)
         self._done[method][index] = True
         self._records.append((method, path, index))
+        if "status" in result.columns:
+            self._note_failed(method, index, result.columns["status"])
         for w in result.warnings:
             self.warn(w, method)
+
+    def _note_failed(self, method: str, index, status) -> None:
+        bad = np.asarray(status).astype("S") == STATUS_ERROR
+        self.failed[method].extend(int(i) for i in np.asarray(index)[bad])
+
+    @property
+    def n_failed(self) -> int:
+        """(method, row) results committed with status "error"."""
+        return sum(len(v) for v in self.failed.values())
 
     def warn(self, message: str, method: str | None = None) -> bool:
         """Record a warning once; returns True if it is new."""
@@ -202,6 +224,8 @@ class ResultsWriter:
                 for index, values in parts:
                     full[index] = values
                 cols[col] = full
+            for col in m.columns:  # every row failed: the declared columns, all fill values
+                cols.setdefault(col, np.full(self.n_rows, np.nan))
             methods.append(MethodData(name, m.stochastic, m.description, dict(m.columns), cols,
                                       self._done[name].astype("u1"), sorted(self._method_warnings[name])))
         for key in ragged_rows:
@@ -243,7 +267,7 @@ class ResultsWriter:
         missing = {m: int((self.owned & ~self._done[m]).sum()) for m in self.methods}
         if any(missing.values()):
             raise RuntimeError(f"cannot finalize: rows still missing {missing}")
-        self._assemble(self.partial)
+        self._assemble(self.partial)  # a failure deletes the partial file; the journal stays
         publish(self.partial, self.path)
         # one atomic step makes the journal disappear, then it is deleted at leisure
         trash = self.journal_dir.with_name(f".trash-{os.getpid()}-{self.journal_dir.name}")
@@ -261,8 +285,24 @@ class ResultsWriter:
             os.close(fd)
             self._lock = None
 
+    def discard_partial(self) -> None:
+        """Delete a half-assembled `<out>.partial` (rebuilt from the journal at the end).  A
+        file of that name that is not a (possibly truncated) HDF5 file is not ours: refused."""
+        p = self.partial
+        if not (p.exists() or p.is_symlink()):
+            return
+        if p.is_file() and not p.is_symlink():
+            with open(p, "rb") as fh:
+                head = fh.read(8)
+            if b"\x89HDF\r\n\x1a\n".startswith(head):  # empty, truncated or whole: ours
+                p.unlink(missing_ok=True)
+                return
+        raise InputError(f"{p}: in the way of this sweep's temporary file and not one noisecontact wrote; "
+                         "it is never deleted: move it away")
+
     def abandon(self) -> None:
-        """Delete the journal and any partial file (a failed run leaves nothing behind)."""
+        """Delete the journal and any partial file (only for a run never worth resuming:
+        `run_sweep` keeps the journal on every failure)."""
         shutil.rmtree(self.journal_dir, ignore_errors=True)
         self.partial.unlink(missing_ok=True)
         self._unlock()

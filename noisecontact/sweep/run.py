@@ -9,6 +9,8 @@ committed, and `Interrupted` is raised (the CLI exits with EXIT_INTERRUPTED = 75
 """
 from __future__ import annotations
 
+import errno
+import os
 import shutil
 import signal
 import sys
@@ -17,9 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, Interrupted
-from ..methods import get_method
+from ..errors import InputError, Interrupted, RunError
+from ..methods import MethodResult, get_method
 from ..store import ResultsWriter, has_partial, journal_path, open_results_file, partial_path
+from ..store import FORMAT, Journal
+from ..store.layout import STATUS_ERROR, STATUS_OK, disk_error, fill_value, merge_column_dtype, name_max
 from .executors import make_pool
 from .progress import Progress
 from .shard import assignment_sha256, shard_rows
@@ -47,30 +51,163 @@ def _run_unit(args):
     config, unit = args
     method = get_method(unit.method)
     rows = _grid_of(config).take(unit.index)
-    result = method.run(config, rows)
+    result = run_rows_isolated(method, config, rows)
     return unit, result
 
 
-def check_output(out, config, shard=None, *, overwrite: bool = False, resume: bool = False) -> str | None:
+#: longest `error` text stored for a failed row (characters)
+ERROR_TEXT_MAX = 200
+
+
+def _error_text(exc: BaseException) -> str:
+    first = (str(exc).splitlines() or [""])[0].strip()
+    text = f"{type(exc).__name__}: {first}" if first else type(exc).__name__
+    return text if len(text) <= ERROR_TEXT_MAX else text[: ERROR_TEXT_MAX - 3] + "..."
+
+
+def _with_status(result: MethodResult, errors: list) -> MethodResult:
+    """Add the `status` ("ok"/"error") and `error` columns (one entry per row)."""
+    result.columns["status"] = np.array([STATUS_OK if e is None else STATUS_ERROR for e in errors], dtype="S5")
+    texts = [b"" if e is None else e.encode("utf-8", "replace") for e in errors]
+    result.columns["error"] = np.array(texts, dtype=f"S{max([1] + [len(t) for t in texts])}")
+    return result
+
+
+def run_rows_isolated(method, config, rows) -> MethodResult:
+    """`method.run(config, rows)`, such that a row that raises fails alone.
+
+    If the block raises, every row is computed on its own (rows are pure functions of
+    (config, row), so the others get the numbers they would have had anyway); a row that
+    still raises is a result with status "error", its exception in `error`, fill values
+    (NaN, 0, "") in the other columns and a warning naming it.  Stop signals and
+    KeyboardInterrupt (not `Exception`s) are never caught."""
+    try:
+        return _with_status(method.run(config, rows), [None] * len(rows))
+    except Exception:  # noqa: BLE001 - isolated row by row below
+        if len(rows) == 0:
+            raise
+    parts, errors, warnings = [], [], []
+    for j in range(len(rows)):
+        one = rows.take([j])
+        try:
+            parts.append(method.run(config, one))
+            errors.append(None)
+        except Exception as exc:  # noqa: BLE001 - recorded in the row (status = error)
+            parts.append(None)
+            errors.append(_error_text(exc))
+            warnings.append(f"{method.name}: row {int(one.index[0])} (P/Pc = {float(one.reduced_load[0]):.6g}, "
+                            f"K = {float(one.K[0]):.6g} m^2/s^3) failed: {errors[-1]}; stored with status = error")
+    ok = [p for p in parts if p is not None]
+    columns = {}
+    for name in (ok[0].columns if ok else {}):
+        pieces = [np.asarray(p.columns[name]) for p in ok]
+        pieces = [x.astype("S") if x.dtype.kind == "U" else x for x in pieces]
+        dtype = merge_column_dtype([x.dtype for x in pieces], f"{method.name}.{name}")
+        col = np.full(len(rows), fill_value(dtype), dtype=dtype)
+        col[[j for j, p in enumerate(parts) if p is not None]] = np.concatenate(pieces).astype(dtype)
+        columns[name] = col
+    ragged = {}
+    for name in (ok[0].ragged if ok else {}):
+        ragged[name] = [None if p is None else p.ragged[name][0] for p in parts]
+    for p in ok:
+        warnings.extend(w for w in p.warnings if w not in warnings)
+    return _with_status(MethodResult(columns, ragged=ragged, warnings=warnings), errors)
+
+
+def failure_message(exc: BaseException, committed: int, n_target, journal) -> str:
+    """The one line a failed sweep ends with: what failed, what is kept, what to do."""
+    disk = disk_error(exc)
+    kept = (f"{committed} of {n_target} (method, row) results are committed in {journal}"
+            if n_target is not None else "nothing is committed yet")
+    if disk is not None:
+        what = (disk.strerror or os.strerror(disk.errno)).lower()
+        where = f" while writing {disk.filename}" if disk.filename else ""
+        fix = "free space" if disk.errno != errno.EIO else "check the file system"
+        return f"{what}{where}; {kept}; {fix} and rerun with --resume"
+    return (f"{_error_text(exc)}; {kept}; `--resume` continues from them "
+            "(only --overwrite discards them)")
+
+
+def check_output(out, config, shard=None, *, overwrite: bool = False, resume: bool = False,
+                 config_path=None) -> str | None:
     """Before a sweep writes `out`: None if it should run; a message if there is nothing to
     do (`resume` on a finished run of this very sweep; a journal left by a kill after the
     file was published is removed).  InputError if `out` or an unfinished run is in the
-    way and neither `overwrite` nor `resume` says what to do with it."""
+    way and neither `overwrite` nor `resume` says what to do with it, if `out` is the
+    config itself, if `out` is anything but a noisecontact results file (--overwrite
+    replaces only those), or if its name or folder cannot be used."""
     out = Path(out)
+    check_output_path(out, config_path)
     if out.exists() and resume and not has_partial(out):
         _already_complete(out, config, shard)
         return f"{out} is already complete; nothing to resume"
     if out.exists() and resume:
         _already_complete(out, config, shard)  # finished, but killed before the journal was removed
-        shutil.rmtree(journal_path(out), ignore_errors=True)
+        if journal_path(out).exists() and Journal.looks_like(journal_path(out)):
+            shutil.rmtree(journal_path(out), ignore_errors=True)
         partial_path(out).unlink(missing_ok=True)
         return f"{out} is already complete; removed its leftover journal"
     if out.exists() and not overwrite:
         raise InputError(f"{out} exists; pass --overwrite to replace it (existing results are never overwritten silently)")
+    if out.exists():
+        why = not_ours(out)
+        if why:
+            raise InputError(f"{out}: {why}; --overwrite replaces only noisecontact results files, never this")
     if has_partial(out) and not (overwrite or resume):
         where = journal_path(out) if journal_path(out).exists() else partial_path(out)
         raise InputError(f"{where} holds an interrupted run; pass --resume to continue it or --overwrite to discard it")
     return None
+
+
+def check_output_path(out, config_path=None) -> None:
+    """InputError (one line) if `out` cannot be a results file: the config itself, a name
+    longer than the file system allows, a folder that is a file."""
+    out = Path(out)
+    if config_path is not None:
+        cfg = Path(config_path)
+        same = out.resolve() == cfg.resolve()
+        if not same and out.exists() and cfg.exists():
+            try:
+                same = os.path.samefile(out, cfg)
+            except OSError:
+                pass
+        if same:
+            raise InputError(f"{out}: is the config file itself; choose another output (-o)")
+    if out.name in ("", ".", ".."):
+        raise InputError(f"{out}: not a file name")
+    parent = out.parent
+    probe = parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        raise InputError(f"{out}: its folder {probe} is a file, not a folder")
+    limit = name_max(probe if probe.exists() else ".")
+    size = len(os.fsencode(out.name))
+    if size > limit:
+        raise InputError(f"{out.name[:40]}...: output name is {size} bytes; the file system allows at most {limit}")
+
+
+def not_ours(path) -> str:
+    """Why `path` is not a file that --overwrite may replace ("" if it is: an HDF5 file with
+    the noisecontact format attribute - a results file, shard part or merged file)."""
+    import h5py
+
+    path = Path(path)
+    if path.is_dir():
+        return "is a folder"
+    if not path.is_file():
+        return "is not a regular file"
+    try:
+        if not h5py.is_hdf5(path):
+            return "is not an HDF5 file (not noisecontact results)"
+        with h5py.File(path, "r") as h5:
+            fmt = h5.attrs.get("format", None)
+    except (OSError, RuntimeError, ValueError) as exc:
+        return f"cannot be read as HDF5 ({(str(exc).splitlines() or [''])[0][:80]})"
+    fmt = fmt.decode(errors="replace") if isinstance(fmt, bytes) else fmt
+    if fmt != FORMAT:
+        return f"is an HDF5 file but not noisecontact results (format attribute {str(fmt)[:40]!r})"
+    return ""
 
 
 def _already_complete(out, config, shard) -> None:
@@ -179,20 +316,30 @@ def _terminate(pool, own_pool: bool):
 
 def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwrite: bool = False,
               quiet: bool = False, warn_stream=None, resume: bool = False, shard=None,
-              max_batch: int | None = None, handle_signals: bool = True) -> Path:
+              max_batch: int | None = None, handle_signals: bool = True, report: dict | None = None) -> Path:
     """Compute every (method, row) of the config (of `shard`) and write `out_path` atomically.
 
     `pool` is any object with `.map` (and optionally `.imap_unordered`); if None, one
     is made for `workers` and closed at the end.  `resume=True` continues an interrupted
     run (or starts one if there is none).  `shard` is a `ShardSpec` (rows owned by shard
     I of N).  `max_batch` caps rows per work unit (commit granularity).
+
+    A row whose method raises fails alone (`run_rows_isolated`: status "error", a
+    warning); the file is still written.  `report`, if given, receives "n_target" and
+    "failed" (method -> rows with status "error").  Any other failure keeps the journal of
+    committed work and raises `RunError` saying so (`--resume` continues from it).
     """
     warn_stream = warn_stream or sys.stderr
     grid = config.grid()
     methods = [get_method(n) for n in config.methods]
     notes: list[str] = []
-    writer = open_writer(out_path, config, grid, methods, overwrite=overwrite, resume=resume,
-                         shard=shard, notes=notes)
+    try:
+        writer = open_writer(out_path, config, grid, methods, overwrite=overwrite, resume=resume,
+                             shard=shard, notes=notes)
+    except OSError as exc:
+        if disk_error(exc) is None:
+            raise
+        raise RunError(failure_message(exc, 0, None, journal_path(out_path))) from exc
     for n in notes:
         warn_stream.write(f"warning: {n}\n")
     n_target = int(writer.rows.size) * len(methods)
@@ -224,6 +371,8 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
                 path = writer.finalize()
         for w in writer.warnings:
             warn_stream.write(f"warning: {w}\n")
+        if report is not None:
+            report.update(n_target=n_target, failed={m: sorted(r) for m, r in writer.failed.items() if r})
     except _Stop:
         pool = _terminate(pool, own_pool)
         raise Interrupted(f"{guard.name}: stopped after committing {committed} of {n_target} (method, row) results "
@@ -232,12 +381,17 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
         pool = _terminate(pool, own_pool)
         raise Interrupted(f"interrupted after committing {committed} of {n_target} (method, row) results "
                           f"to {writer.journal_dir}; rerun with --resume to finish") from None
-    except BaseException:
+    except BaseException as exc:
         pool = _terminate(pool, own_pool)
-        # a failure (not a stop signal) is a bug or bad data that would recur on resume:
-        # leave nothing behind (the documented contract); signals keep the journal
-        writer.abandon()
-        raise
+        # a failure never deletes committed work: the journal stays for --resume (only
+        # --overwrite discards it); a half-assembled file is removed
+        try:
+            writer.discard_partial()
+        except (OSError, InputError):
+            pass
+        if isinstance(exc, (InputError, RunError)) or not isinstance(exc, Exception):
+            raise
+        raise RunError(failure_message(exc, committed, n_target, writer.journal_dir)) from exc
     finally:
         writer.close()  # releases the journal lock (the kernel does it on any exit, too)
         if own_pool and pool is not None:

@@ -190,8 +190,9 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
              profile_points, unweighted, load_range, inv_k_range, as_json, plot_path, save, load_col, noise_col,
              noise_kind, rate_col, stderr_col):
     """Fit the collapse law to a table of rates (HDF5 results or CSV) with error bars."""
-    from .collapse import ModelSpec, compare_to_dict, fit, load_table, save_fit, standard_variants
+    from .collapse import ModelSpec, compare_to_dict, fit, load_table, standard_variants
     from .collapse import compare as run_compare
+    from .store.fits import save_fits
     from .collapse.models import COLLAPSE_MODELS, PREFACTORS
 
     if bootstrap < 0:
@@ -241,9 +242,8 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
 
         plot_fit(best, table, plot_path)
         click.echo(f"wrote {plot_path}", err=True)
-    if save:
-        for fr in fits:
-            key = save_fit(input_path, fr, table.method)
+    if save:  # one atomic replacement of the file for all fits (store.fits.save_fits)
+        for key in save_fits(input_path, fits, table.method):
             click.echo(f"saved {input_path}:{key}", err=True)
 
 

@@ -2,59 +2,97 @@
 of `collapse --save`; it needs only the fit's `to_dict()` and `spec`, so reading saved
 fits, as `noisecontact info` does, imports none of the fitting code).
 
-`save_fit` (what `collapse --save` does) writes the fit's JSON (`FitResult.to_dict`) as
+`save_fits` (what `collapse --save` does; `save_fit` for one) writes the fit's JSON (`FitResult.to_dict`) as
 the group's `json` attribute, and the headline numbers as attributes (value, stderr,
 95% interval and fixed flag of each parameter; rms, aic, bic, n_points); the input data
-are untouched.  `saved_fits` gives the one-line summaries `noisecontact info` prints;
+are untouched, and the file is replaced atomically by a copy holding the fits, so a
+failure (a full disk, a kill) never damages it.  `saved_fits` gives the one-line summaries `noisecontact info` prints;
 `read_saved_fit` gives the stored JSON back.
 """
 from __future__ import annotations
 
 import datetime as _dt
 import json
+import shutil
+from pathlib import Path
 
 import h5py
 import numpy as np
 
 from .._version import __version__
-from ..errors import InputError
+from ..errors import InputError, RunError
+from .layout import FailSoftFile, disk_error, publish, temp_path
 from .reader import open_results_file
 
 
 def save_fit(path, fit, method) -> str:
     """Write `fit` under /collapse/<variant>/<method> (replacing an earlier fit there); returns the key."""
+    return save_fits(path, [fit], method)[0]
+
+
+def save_fits(path, fits, method) -> list[str]:
+    """Write every fit under /collapse/<variant>/<method>; returns the keys.
+
+    The results file is never modified in place: the fits go into a copy next to it
+    (`.<name>.save-<pid>.tmp`, written through `FailSoftFile`), which is fsync'd and
+    renamed over the file atomically.  A failure (a full disk, a kill) leaves the file
+    exactly as it was and removes the copy; a full disk raises `RunError` (one line)."""
+    path = Path(path)
+    open_results_file(path).close()  # ours, readable (InputError otherwise)
+    tmp = temp_path(path, "save")
+    keys = []
     try:
-        h5 = open_results_file(path, "a")
-    except OSError as exc:  # pragma: no cover - permission problems
-        raise InputError(f"{path}: cannot open for writing: {exc}") from None
+        shutil.copyfile(path, tmp)
+        shutil.copymode(path, tmp)
+        fh = FailSoftFile(tmp, create=False)
+        try:
+            with h5py.File(fh, "r+") as h5:
+                for fit in fits:
+                    keys.append(_write_fit(h5, fit, method))
+                    fh.check()
+                h5.flush()
+            fh.fsync()
+        finally:
+            fh.close()
+        publish(tmp, path)
+    except BaseException as exc:
+        tmp.unlink(missing_ok=True)
+        disk = disk_error(exc)
+        if disk is not None:
+            why = (disk.strerror or str(disk)).lower()
+            raise RunError(f"{why} while saving the fit into a copy of {path}; {path} is unchanged "
+                           f"(saving needs free space for a copy of it); free space and rerun") from exc
+        if isinstance(exc, OSError):
+            raise RunError(f"cannot save the fit into {path}: {exc.strerror or exc}; {path} is unchanged") from exc
+        raise
+    return keys
+
+
+def _write_fit(h5, fit, method) -> str:
     key = f"collapse/{fit.spec.label}/{method}"
-    try:
-        if key in h5:
-            del h5[key]
-        g = h5.require_group(key)
-        d = fit.to_dict()
-        g.attrs["json"] = json.dumps(d, allow_nan=False)
-        g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-        g.attrs["noisecontact_version"] = __version__
-        g.attrs["model"] = fit.spec.model
-        g.attrs["prefactor"] = fit.spec.prefactor
-        g.attrs["divide_by_load"] = fit.spec.divide_by_load
-        for name, p in d["parameters"].items():
-            if p is None:
-                continue
-            g.attrs[name] = np.nan if p["value"] is None else p["value"]
-            g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
-            g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
-                                              np.nan if p["ci_high"] is None else p["ci_high"]])
-            g.attrs[f"{name}_fixed"] = p["fixed"]
-        for k in ("rms", "aic", "bic", "n_points"):
-            g.attrs[k] = np.nan if d[k] is None else d[k]
-        if d["ln_nu0_per_load"]:
-            g.create_dataset("ln_nu0_per_load", data=np.array([[p["load"], p["value"], p["stderr"] or np.nan]
-                                                               for p in d["ln_nu0_per_load"]]))
-        h5.flush()
-    finally:
-        h5.close()
+    if key in h5:
+        del h5[key]
+    g = h5.require_group(key)
+    d = fit.to_dict()
+    g.attrs["json"] = json.dumps(d, allow_nan=False)
+    g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    g.attrs["noisecontact_version"] = __version__
+    g.attrs["model"] = fit.spec.model
+    g.attrs["prefactor"] = fit.spec.prefactor
+    g.attrs["divide_by_load"] = fit.spec.divide_by_load
+    for name, p in d["parameters"].items():
+        if p is None:
+            continue
+        g.attrs[name] = np.nan if p["value"] is None else p["value"]
+        g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
+        g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
+                                          np.nan if p["ci_high"] is None else p["ci_high"]])
+        g.attrs[f"{name}_fixed"] = p["fixed"]
+    for k in ("rms", "aic", "bic", "n_points"):
+        g.attrs[k] = np.nan if d[k] is None else d[k]
+    if d["ln_nu0_per_load"]:
+        g.create_dataset("ln_nu0_per_load", data=np.array([[p["load"], p["value"], p["stderr"] or np.nan]
+                                                           for p in d["ln_nu0_per_load"]]))
     return "/" + key
 
 

@@ -78,6 +78,13 @@ def _internal_stem(path: Path) -> str:
     return f"{prefix}~{hashlib.sha256(name.encode()).hexdigest()[:16]}"
 
 
+def temp_path(path, tag: str) -> Path:
+    """A hidden temporary name next to `path` for this process (`.<name>.<tag>-<pid>.tmp`,
+    shortened like the journal's when the name is long)."""
+    path = Path(path)
+    return path.with_name(f".{_internal_stem(path)}.{tag}-{os.getpid()}.tmp")
+
+
 def partial_path(path) -> Path:
     """Where the final HDF5 file is assembled before its atomic rename."""
     path = Path(path)
@@ -97,6 +104,27 @@ def has_partial(path) -> bool:
 #: the `status` column of every method: b"ok", or b"error" for a row whose computation
 #: raised (its `error` column says why, its other columns hold fill values)
 STATUS_OK, STATUS_ERROR = b"ok", b"error"
+
+
+def not_ours(path) -> str:
+    """Why `path` is not a file that --overwrite may replace ("" if it is: an HDF5 file with
+    the noisecontact format attribute - a results file, shard part or merged file)."""
+    path = Path(path)
+    if path.is_dir():
+        return "is a folder"
+    if not path.is_file():
+        return "is not a regular file"
+    try:
+        if not h5py.is_hdf5(path):
+            return "is not an HDF5 file (not noisecontact results)"
+        with h5py.File(path, "r") as h5:
+            fmt = h5.attrs.get("format", None)
+    except (OSError, RuntimeError, ValueError) as exc:
+        return f"cannot be read as HDF5 ({(str(exc).splitlines() or [''])[0][:80]})"
+    fmt = fmt.decode(errors="replace") if isinstance(fmt, bytes) else fmt
+    if fmt != FORMAT:
+        return f"is an HDF5 file but not noisecontact results (format attribute {str(fmt)[:40]!r})"
+    return ""
 
 
 def fill_value(dtype: np.dtype):

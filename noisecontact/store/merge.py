@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from .layout import MethodData, fill_value, merge_column_dtype, partial_path, publish, string_array, write_results
+from ..errors import InputError, RunError
+from .layout import (MethodData, disk_error, fill_value, merge_column_dtype, not_ours, partial_path, publish,
+                     string_array, write_results)
 from .reader import decode_attr, describe_rows, open_results_file
 
 _NON_RAGGED = {"grid", "results", "shard", "merge"}
@@ -53,6 +54,8 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
         raise InputError("merge: give at least one part")
     if out.exists() and not overwrite:
         raise InputError(f"{out} exists; pass --overwrite to replace it")
+    if out.exists() and not_ours(out):
+        raise InputError(f"{out}: {not_ours(out)}; --overwrite replaces only noisecontact results files, never this")
     seen = {}
     for p in parts:
         key = p.resolve()
@@ -192,6 +195,10 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
                 tmp.unlink(missing_ok=True)
                 raise
         except (KeyError, OSError, RuntimeError, ValueError, TypeError) as exc:
+            disk = disk_error(exc)
+            if disk is not None:  # the output's disk, not a damaged part: nothing was written
+                raise RunError(f"{(disk.strerror or str(disk)).lower()} while writing {disk.filename or out}; "
+                               f"{out} was not written (the parts are untouched); free space and rerun") from exc
             msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise InputError(f"merge: damaged part ({type(exc).__name__}: {msg})") from None
     finally:

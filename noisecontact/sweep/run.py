@@ -22,8 +22,8 @@ import numpy as np
 from ..errors import InputError, Interrupted, RunError
 from ..methods import MethodResult, get_method
 from ..store import ResultsWriter, has_partial, journal_path, open_results_file, partial_path
-from ..store import FORMAT, Journal
-from ..store.layout import STATUS_ERROR, STATUS_OK, disk_error, fill_value, merge_column_dtype, name_max
+from ..store import Journal
+from ..store.layout import STATUS_ERROR, STATUS_OK, disk_error, fill_value, merge_column_dtype, name_max, not_ours
 from .executors import make_pool
 from .progress import Progress
 from .shard import assignment_sha256, shard_rows
@@ -185,29 +185,6 @@ def check_output_path(out, config_path=None) -> None:
     size = len(os.fsencode(out.name))
     if size > limit:
         raise InputError(f"{out.name[:40]}...: output name is {size} bytes; the file system allows at most {limit}")
-
-
-def not_ours(path) -> str:
-    """Why `path` is not a file that --overwrite may replace ("" if it is: an HDF5 file with
-    the noisecontact format attribute - a results file, shard part or merged file)."""
-    import h5py
-
-    path = Path(path)
-    if path.is_dir():
-        return "is a folder"
-    if not path.is_file():
-        return "is not a regular file"
-    try:
-        if not h5py.is_hdf5(path):
-            return "is not an HDF5 file (not noisecontact results)"
-        with h5py.File(path, "r") as h5:
-            fmt = h5.attrs.get("format", None)
-    except (OSError, RuntimeError, ValueError) as exc:
-        return f"cannot be read as HDF5 ({(str(exc).splitlines() or [''])[0][:80]})"
-    fmt = fmt.decode(errors="replace") if isinstance(fmt, bytes) else fmt
-    if fmt != FORMAT:
-        return f"is an HDF5 file but not noisecontact results (format attribute {str(fmt)[:40]!r})"
-    return ""
 
 
 def _already_complete(out, config, shard) -> None:

@@ -36,7 +36,7 @@ def cli():
 # ----------------------------------------------------------------------------------
 @cli.command()
 @click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
+@click.option("-o", "--output", "output", type=click.Path(),
               help="Results file (HDF5). Default: <config name>.h5 (<config name>.shard-I-of-N.h5 "
                    "with --shard) in the current folder.")
 @click.option("--overwrite", is_flag=True, help="Replace an existing results file (and discard unfinished work).")

@@ -163,6 +163,18 @@ def check_output_path(out, config_path=None) -> None:
     """InputError (one line) if `out` cannot be a results file: the config itself, a name
     longer than the file system allows, a folder that is a file."""
     out = Path(out)
+    if out.name in ("", ".", ".."):
+        raise InputError(f"{out}: not a file name")
+    parent = out.parent
+    probe = parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        raise InputError(f"{out}: its folder {probe} is a file, not a folder")
+    limit = name_max(probe if probe.is_dir() else ".")
+    size = len(os.fsencode(out.name))
+    if size > limit:
+        raise InputError(f"{out.name[:40]}...: output name is {size} bytes; the file system allows at most {limit}")
     if config_path is not None:
         cfg = Path(config_path)
         same = out.resolve() == cfg.resolve()
@@ -173,18 +185,6 @@ def check_output_path(out, config_path=None) -> None:
                 pass
         if same:
             raise InputError(f"{out}: is the config file itself; choose another output (-o)")
-    if out.name in ("", ".", ".."):
-        raise InputError(f"{out}: not a file name")
-    parent = out.parent
-    probe = parent
-    while not probe.exists() and probe != probe.parent:
-        probe = probe.parent
-    if probe.exists() and not probe.is_dir():
-        raise InputError(f"{out}: its folder {probe} is a file, not a folder")
-    limit = name_max(probe if probe.exists() else ".")
-    size = len(os.fsencode(out.name))
-    if size > limit:
-        raise InputError(f"{out.name[:40]}...: output name is {size} bytes; the file system allows at most {limit}")
 
 
 def _already_complete(out, config, shard) -> None:

@@ -224,8 +224,6 @@ class ResultsWriter:
                 for index, values in parts:
                     full[index] = values
                 cols[col] = full
-            for col in m.columns:  # every row failed: the declared columns, all fill values
-                cols.setdefault(col, np.full(self.n_rows, np.nan))
             methods.append(MethodData(name, m.stochastic, m.description, dict(m.columns), cols,
                                       self._done[name].astype("u1"), sorted(self._method_warnings[name])))
         for key in ragged_rows:

@@ -301,7 +301,8 @@ def test_every_row_failing_still_writes_a_readable_file(work, capsys, monkeypatc
     r = cli_inproc(["sweep", "c.yaml", "-o", "out.h5", "--workers", "1"], work, capsys, monkeypatch)
     assert r.returncode == 1 and "20 of 40 (method, row) results failed (kramers: rows 0-19)" in r.stderr
     t = read_results(work / "out.h5").tables["kramers"]
-    assert set(t["status"]) == {b"error"} and np.isnan(t["log_rate"]).all()
+    assert set(t["status"]) == {b"error"} and t["done"].all()
+    assert "log_rate" not in t  # no row computed a number: only status, error, done (as an empty shard)
     assert (read_results(work / "out.h5").tables["mfpt"]["status"] == b"ok").all()
 
 

@@ -238,6 +238,11 @@ def test_merge_output_exists_and_missing_part(tmp_path, shards):
     assert (tmp_path / "all.h5").read_bytes() == b"precious"
     line = one_line_error(cli(["merge", *parts, "nope.h5", "-o", "x.h5"], tmp_path))
     assert "nope.h5: no such file" in line
+    # --overwrite replaces only noisecontact results (issue 15): not a file of someone else's
+    line = one_line_error(cli(["merge", *parts, "-o", "all.h5", "--overwrite", "--quiet"], tmp_path))
+    assert "all.h5" in line and "not an HDF5 file" in line
+    assert (tmp_path / "all.h5").read_bytes() == b"precious"
+    shutil.copy(parts[0], tmp_path / "all.h5")  # a results file: replaced
     r = cli(["merge", *parts, "-o", "all.h5", "--overwrite", "--quiet"], tmp_path)
     assert r.returncode == 0 and h5py.is_hdf5(tmp_path / "all.h5")
 

@@ -126,14 +126,21 @@ def test_existing_output_is_never_overwritten(tmp_path):
     r = run(["sweep", str(cfg), "-o", "out.h5"], tmp_path)
     assert r.returncode == 2 and "--overwrite" in r.stderr
     assert out.read_bytes() == b"precious"
+    # --overwrite replaces only noisecontact results (issue 15), never someone else's file
+    r = run(["sweep", str(cfg), "-o", "out.h5", "--overwrite", "--quiet"], tmp_path)
+    assert r.returncode == 2 and "not an HDF5 file" in r.stderr
+    assert out.read_bytes() == b"precious"
+    out.unlink()
+    assert run(["sweep", str(cfg), "-o", "out.h5", "--quiet"], tmp_path).returncode == 0
     r = run(["sweep", str(cfg), "-o", "out.h5", "--overwrite", "--quiet"], tmp_path)
     assert r.returncode == 0
     assert h5py.is_hdf5(out)
 
 
-def test_failure_midway_leaves_no_file(tmp_path, monkeypatch):
-    """A method that raises after some rows are committed leaves neither the final file nor
-    a partial one, and the error is one line with exit 1."""
+def test_failure_midway_leaves_no_file(tmp_path, monkeypatch, capsys):
+    """A method that raises after some rows are committed: its rows fail alone (issue 15:
+    status = error, the file is complete for everything else), no partial file is left,
+    and the exit code is 1 with one final error line."""
     from noisecontact import cli
     from noisecontact.methods import get_method
     from noisecontact.methods import mfpt
@@ -156,9 +163,16 @@ def test_failure_midway_leaves_no_file(tmp_path, monkeypatch):
     monkeypatch.setitem(methods.METHODS, "mfpt", lambda: flaky_mfpt)
     cfg = write(tmp_path, GOOD)
     monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
     code = cli.main(["sweep", str(cfg), "-o", "out.h5", "--quiet", "--workers", "1"])
     assert code == 1
-    assert not list(tmp_path.glob("out.h5*"))
+    err = [l for l in capsys.readouterr().err.splitlines() if l.startswith("error:")]
+    assert len(err) == 1 and "results failed" in err[0] and "Traceback" not in err[0]
+    assert sorted(p.name for p in tmp_path.glob("out.h5*")) == ["out.h5"]  # no partial, no journal
+    with h5py.File(tmp_path / "out.h5") as f:
+        status = f["results/mfpt/status"][...]
+        assert (status[:2] == b"ok").all() and (status[2:] == b"error").all()
+        assert set(f["results/mfpt/error"][2:]) == {b"RuntimeError: disk on fire"}
 
 
 def test_input_errors_on_info(tmp_path):

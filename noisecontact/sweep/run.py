@@ -73,6 +73,15 @@ def _with_status(result: MethodResult, errors: list) -> MethodResult:
     return result
 
 
+def is_row_failure(exc: BaseException) -> bool:
+    """Whether `exc` from a method is the row's own failure (recorded as status "error")
+    rather than a request to stop the sweep: stop signals, `Interrupted` and any exception
+    whose class sets `stops_sweep = True` (e.g. a row leaving its kernel loop on SIGTERM)
+    pass through."""
+    return (isinstance(exc, Exception) and not isinstance(exc, Interrupted)
+            and not getattr(exc, "stops_sweep", False))
+
+
 def run_rows_isolated(method, config, rows) -> MethodResult:
     """`method.run(config, rows)`, such that a row that raises fails alone.
 
@@ -83,8 +92,8 @@ def run_rows_isolated(method, config, rows) -> MethodResult:
     KeyboardInterrupt (not `Exception`s) are never caught."""
     try:
         return _with_status(method.run(config, rows), [None] * len(rows))
-    except Exception:  # noqa: BLE001 - isolated row by row below
-        if len(rows) == 0:
+    except Exception as exc:  # noqa: BLE001 - isolated row by row below
+        if len(rows) == 0 or not is_row_failure(exc):
             raise
     parts, errors, warnings = [], [], []
     for j in range(len(rows)):
@@ -93,6 +102,8 @@ def run_rows_isolated(method, config, rows) -> MethodResult:
             parts.append(method.run(config, one))
             errors.append(None)
         except Exception as exc:  # noqa: BLE001 - recorded in the row (status = error)
+            if not is_row_failure(exc):
+                raise
             parts.append(None)
             errors.append(_error_text(exc))
             warnings.append(f"{method.name}: row {int(one.index[0])} (P/Pc = {float(one.reduced_load[0]):.6g}, "

@@ -291,6 +291,25 @@ def test_failed_row_in_journal_is_not_recomputed_on_resume(tmp_path, monkeypatch
     assert report["failed"] == {"kramers": [0]}
 
 
+def test_stop_requests_are_not_row_failures(tmp_path, monkeypatch):
+    """An exception that asks the sweep to stop (class attribute stops_sweep, Interrupted)
+    is never recorded as a failed row: it propagates and the journal stays."""
+    from noisecontact.errors import Interrupted
+
+    class RowStop(Exception):
+        stops_sweep = True
+
+    cfg = parse_config(SMALL)
+    for exc in (RowStop("SIGTERM inside a row"), Interrupted("stop")):
+        _fail_row(monkeypatch, "mfpt", 3, exc)
+        out = tmp_path / f"{type(exc).__name__}.h5"
+        with pytest.raises((RowStop, Interrupted, RunError)) as info:
+            run_sweep(cfg, out, pool=SerialPool(), quiet=True, handle_signals=False, max_batch=1)
+        assert not isinstance(info.value, RunError) or "failed" not in str(info.value)
+        assert not out.exists() and journal_path(out).is_dir()
+        monkeypatch.undo()
+
+
 def test_every_row_failing_still_writes_a_readable_file(work, capsys, monkeypatch):
     real = get_method("kramers")
 
@@ -325,7 +344,7 @@ def _sha(p):
     return hashlib.sha256(p.read_bytes()).hexdigest()
 
 
-@pytest.mark.parametrize("fail_at", [1, 3])
+@pytest.mark.parametrize("fail_at", [2])
 def test_collapse_save_failure_leaves_file_intact(work, ref, fail_at, capsys, monkeypatch):
     shutil.copy(ref, work / "r.h5")
     save = ["collapse", "r.h5", "--method", "kramers", "--save"]

@@ -45,8 +45,9 @@ from noisecontact.sweep.run import run_sweep  # noqa: E402
 
 
 class Context:
-    def __init__(self, out: Path, work: Path, bootstrap: int, seed: int = 0):
+    def __init__(self, out: Path, work: Path, bootstrap: int, seed: int = 0, fig2_grid: str = "full"):
         self.out, self.work, self.bootstrap, self.seed = out, work, bootstrap, seed
+        self.fig2_grid = fig2_grid  # "full" | "reduced" (FIG2_UNDERDAMPED)
         self.configs = ROOT / "configs"
         self._sweeps: dict = {}
         self.timings: dict = {}
@@ -191,7 +192,144 @@ def constants(ctx):
     return rows
 
 
-FIGURES = [fig2_sphere, flat_punch, cone, constants]
+#: the two grids of fig2_underdamped: the shipped config at the solver's default resolution, and
+#: a reduced grid (2 loads x 3 noise values, resolution 0.3: ~3 CPU-s) for the script's CI test
+FIG2_UNDERDAMPED = {"full": {"loads": None, "inv_K": None, "resolution": 1.0},
+                    "reduced": {"loads": (0.3, 0.6), "inv_K": (7.6, 18.8, 30.0), "resolution": 0.3}}
+
+
+def fig2_underdamped_rates(cfg, grid="full"):
+    """Per grid row of `cfg` (restricted to FIG2_UNDERDAMPED[grid]): the exact underdamped rate
+    (`rates.underdamped_mfpt.contact_underdamped_rates`, the machinery of `method:
+    mfpt_underdamped`; at resolution 1 its numbers are that method's), eq. 2 (`method: kramers`)
+    and Mel'nikov-Meshkov (`method: kramers_turnover`).  Returns (rows, dict of arrays) and
+    the CPU seconds of the exact solves."""
+    from noisecontact.methods import get_method
+    from noisecontact.rates.underdamped_mfpt import contact_underdamped_rates
+
+    g = FIG2_UNDERDAMPED[grid]
+    rows = cfg.grid()
+    keep = np.ones(len(rows), dtype=bool)
+    if g["loads"] is not None:
+        keep &= np.isin(np.round(rows.reduced_load, 9), np.round(g["loads"], 9))
+        keep &= np.isin(np.round(1.0 / rows.K, 6), np.round(g["inv_K"], 6))
+    rows = rows.take(np.flatnonzero(keep))
+    t0 = time.process_time()
+    ud = contact_underdamped_rates(cfg.setup, rows, resolution=g["resolution"], quasi_stationary=False)
+    cpu = time.process_time() - t0
+    k = get_method("kramers").run(cfg, rows).columns
+    t = get_method("kramers_turnover").run(cfg, rows).columns
+    out = {"reduced_load": np.asarray(rows.reduced_load, dtype=float), "P": k["P"], "inv_K": 1.0 / k["K"],
+           "barrier_over_kT": k["barrier"] / k["kT_eff"], "damping_ratio": k["damping_ratio"],
+           "log_rate_exact": np.asarray(ud["log_rate"], dtype=float),
+           "rate_error_estimate": np.asarray(ud["rate_error_estimate"], dtype=float),
+           "log_rate_eq2": np.asarray(k["log_rate"], dtype=float),
+           "log_rate_turnover": np.asarray(t["log_rate"], dtype=float)}
+    out["log_ratio_exact_eq2"] = out["log_rate_exact"] - out["log_rate_eq2"]
+    return rows, out, cpu
+
+
+def _rate_table(cfg, d, key, name):
+    from noisecontact.collapse import RateTable
+
+    ls = cfg.setup.landscape
+    return RateTable(load=np.abs(d["P"]), inv_K=d["inv_K"], log_rate=d[key], log_stderr=None,
+                     source="paper_fig2_underdamped", kind="hdf5", method=name,
+                     constants={"Pc": float(ls.critical_load), "U_b": float(ls.energy_scale),
+                                "m": float(cfg.setup.m), "tau_L": float(cfg.setup.tau_L)})
+
+
+def _plot_fig2_underdamped(d, path):
+    from noisecontact.plotting import check_png_path
+    import matplotlib.pyplot as plt
+
+    path = check_png_path(path)
+    loads = np.unique(d["reduced_load"])
+    cols = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, loads.size))
+    fig, (ax, axr) = plt.subplots(1, 2, figsize=(10.0, 4.6), layout="constrained")
+    for c, s in zip(cols, loads):
+        m = d["reduced_load"] == s
+        o = np.argsort(d["inv_K"][m])
+        x = d["inv_K"][m][o]
+        ax.plot(x, d["log_rate_exact"][m][o], "o-", color=c, ms=4, lw=1.2, label=f"P/Pc = {s:.2g}")
+        ax.plot(x, d["log_rate_eq2"][m][o], "--", color=c, lw=1.0)
+        axr.plot(x, d["log_ratio_exact_eq2"][m][o] / math.log(10.0), "o-", color=c, ms=4, lw=1.0)
+    ax.plot([], [], "k-", marker="o", ms=4, label="exact (mfpt_underdamped)")
+    ax.plot([], [], "k--", label="eq. 2 (kramers)")
+    ax.set_xlabel("1/K (s$^3$/m$^2$)")
+    ax.set_ylabel("ln rate (1/s)")
+    ax.set_title(f"fig. 2 at m = 4.2 ug, tau_L = 0.01 s (omega_b tau_L = "
+                 f"{d['damping_ratio'].min():.0f}-{d['damping_ratio'].max():.0f})", fontsize=9)
+    ax.legend(fontsize=7)
+    axr.axhline(0.0, color="k", lw=0.8)
+    axr.set_xlabel("1/K (s$^3$/m$^2$)")
+    axr.set_ylabel("log10 (exact rate / eq. 2 rate)")
+    axr.set_title("exact / eq. 2", fontsize=9)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig2_underdamped(ctx):
+    """Fig. 2 at the paper's own parameters with the right damping: exact underdamped rates
+    (mfpt_underdamped) beside eq. 2, their collapse exponents and their ratio
+    (configs/paper_fig2_underdamped.yaml; docs/physics.md, "Fig. 2 with the right damping")."""
+    grid = ctx.fig2_grid
+    cfg = load_config(ctx.configs / "paper_fig2_underdamped.yaml")
+    t0 = time.perf_counter()
+    _rows, d, cpu = fig2_underdamped_rates(cfg, grid)
+    ctx.timings["paper_fig2_underdamped"] = time.perf_counter() - t0
+    fig = "fig. 2, exact damping"
+    tag = "fig2_underdamped"
+    names = list(d)
+    with open(ctx.out / f"{tag}_rates.csv", "w") as f:
+        f.write(",".join(names) + "\n")
+        for j in range(d["P"].size):
+            f.write(",".join(f"{d[k][j]:.10g}" for k in names) + "\n")
+    _plot_fig2_underdamped(d, ctx.out / f"{tag}_rates_ratio.png")
+    s = np.unique(d["reduced_load"])
+    rng = (f"P/Pc {s.min():.2g}-{s.max():.2g} ({s.size} loads), 1/K {d['inv_K'].min():.3g}-"
+           f"{d['inv_K'].max():.3g} s^3/m^2 ({d['P'].size} pts), omega_b tau_L "
+           f"{d['damping_ratio'].min():.3g}-{d['damping_ratio'].max():.3g}, "
+           f"{d['barrier_over_kT'].min():.2g}-{d['barrier_over_kT'].max():.2g} kT_eff")
+    rows = []
+    fits = {}
+    for key, name, label in (("log_rate_exact", "mfpt_underdamped", "exact (mfpt_underdamped)"),
+                             ("log_rate_eq2", "kramers", "eq. 2 (kramers)")):
+        table = _rate_table(cfg, d, key, name)
+        for pref in ("shared", "per-load"):
+            fr = fit(table, ModelSpec("barrier", pref, False, {"Pc": table.Pc_known}),
+                     bootstrap=ctx.bootstrap, seed=ctx.seed, profiles=grid == "full")
+            fits[(name, pref)] = fr
+            if pref == "shared":
+                ctx.plot(fr, table, f"{tag}_collapse_{name}", title=f"{fig}: {label}, shared nu0, Pc fixed")
+            rows.append(ctx.row(fig, f"n, {label}, {pref} nu0", "1.45", fr,
+                                procedure=f"barrier law, {pref} nu0, Pc = geometry's, B free, unweighted"))
+    lr = d["log_ratio_exact_eq2"]
+    err = d["rate_error_estimate"]
+    worst = int(np.argmax(err))
+    rows.append(ctx.row(fig, "rate ratio exact / eq. 2 over the grid", "1 (implied)",
+                        ours=f"{math.exp(lr.min()):.3g} - {math.exp(lr.max()):.3g} "
+                             f"(ln ratio {lr.min():.2f} to {lr.max():.2f}, median {math.exp(np.median(lr)):.3g})",
+                        procedure=f"exact rate (resolution {FIG2_UNDERDAMPED[grid]['resolution']:g}, "
+                                  f"{cpu:.0f} CPU-s) over eq. 2 at the same rows; table "
+                                  f"{tag}_rates.csv, figure {tag}_rates_ratio.png",
+                        ranges=rng))
+    rows.append(ctx.row(fig, "exact solver's error estimate (relative)", "-",
+                        ours=f"{np.min(err):.2g} - {np.max(err):.2g} (median {np.median(err):.2g}; "
+                             f"{int(np.sum(err > 1e-3))} of {err.size} rows above 1e-3)",
+                        procedure="rate_error_estimate of mfpt_underdamped (weak friction: above its 1e-3 "
+                                  "target; still << the exact / eq. 2 gap)",
+                        ranges=f"largest at P/Pc {d['reduced_load'][worst]:.2g}, 1/K {d['inv_K'][worst]:.3g} "
+                               f"({d['barrier_over_kT'][worst]:.2g} kT_eff)"))
+    lt = d["log_rate_turnover"] - d["log_rate_exact"]
+    rows.append(ctx.row(fig, "rate ratio kramers_turnover / exact", "-",
+                        ours=f"{math.exp(lt.min()):.3g} - {math.exp(lt.max()):.3g}",
+                        procedure="Mel'nikov-Meshkov at the same rows", ranges=rng))
+    return rows
+
+
+FIGURES = [fig2_sphere, flat_punch, cone, constants, fig2_underdamped]
 
 
 def _extra_figures(path=None):
@@ -222,6 +360,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true", help="print the rows as JSON")
     ap.add_argument("--only", nargs="*", default=None, help="run only these figure functions (by name)")
+    ap.add_argument("--fig2-grid", choices=sorted(FIG2_UNDERDAMPED), default="full",
+                    help="grid of fig2_underdamped: the config's (~10 CPU-s per row) or a reduced one (tests)")
     args = ap.parse_args(argv)
     if args.bootstrap < 0:
         print("error: --bootstrap must be >= 0", file=sys.stderr)
@@ -239,7 +379,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     rows = []
     with tempfile.TemporaryDirectory(prefix="noisecontact-paper-") as work:
-        ctx = Context(args.out, Path(work), args.bootstrap, args.seed)
+        ctx = Context(args.out, Path(work), args.bootstrap, args.seed, args.fig2_grid)
         for fig in figures:
             rows.extend(fig(ctx))
     if args.json:

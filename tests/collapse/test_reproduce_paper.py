@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import re
 from pathlib import Path
 
@@ -85,6 +86,43 @@ def test_fig2_rows_and_pngs(rp, tmp_path, capsys, fig2_results):
         _check_png(tmp_path / f"fig2_sphere_{name}.png", (15.0, 5.6), 3, n_loads)
     # kramers | mfpt side by side, ln ratios below: 4.6 x 4.2 in per panel
     _check_png(tmp_path / "fig2_sphere_arrhenius_methods.png", (9.2, 8.4), 2, n_loads)
+
+
+def test_fig2_underdamped_reduced_grid(rp, tmp_path, capsys):
+    """Fig. 2 with the right damping on the reduced grid (2 loads x 3 noise values, solver
+    resolution 0.3; the full grid is configs/paper_fig2_underdamped.yaml): the rows, the
+    CSV table (eq. 2 there is `method: kramers`'s own number; the ratio is exact - eq. 2 in
+    ln), and the rates/ratio figure."""
+    import csv
+
+    from noisecontact.config import load_config
+    from noisecontact.methods import get_method
+
+    rc = rp.main(["--only", "fig2_underdamped", "--fig2-grid", "reduced", "--bootstrap", "0", "--out",
+                  str(tmp_path), "--json"])
+    assert rc == 0
+    rows = json.loads(capsys.readouterr().out)
+    by_q = {r["quantity"]: r for r in rows}
+    for q in ("n, exact (mfpt_underdamped), shared nu0", "n, eq. 2 (kramers), shared nu0"):
+        m = re.fullmatch(r"(\S+) \+- (\S+) \[(\S+), (\S+)\]", by_q[q]["ours"])
+        n, se, lo, hi = map(float, m.groups())
+        assert 1.0 < n < 2.0 and lo < n < hi, (q, by_q[q]["ours"])
+    with open(tmp_path / "fig2_underdamped_rates.csv") as f:
+        t = {k: np.array([float(r[k]) for r in rows_]) for rows_ in [list(csv.DictReader(f))] for k in rows_[0]}
+    assert t["P"].size == 6 and np.unique(t["reduced_load"]).size == 2
+    cfg = load_config(SCRIPT.parents[1] / "configs" / "paper_fig2_underdamped.yaml")
+    grid = cfg.grid()
+    k = get_method("kramers").run(cfg, grid).columns
+    for j in range(t["P"].size):  # eq. 2 is the kramers method's number at the same row (CSV: 10 digits)
+        i = int(np.flatnonzero(np.isclose(k["P"], t["P"][j], rtol=1e-9) & np.isclose(1 / k["K"], t["inv_K"][j]))[0])
+        assert t["log_rate_eq2"][j] == pytest.approx(k["log_rate"][i], rel=1e-9, abs=1e-9)
+    np.testing.assert_allclose(t["log_ratio_exact_eq2"], t["log_rate_exact"] - t["log_rate_eq2"], atol=1e-8)
+    # the paper's friction is omega_b tau_L ~ 100: eq. 2 overestimates by orders of magnitude
+    # (ratio ~1e-3 here; the coarse solve's own error, <= a factor ~4 at this resolution, cannot
+    # bring it near 1)
+    assert np.all(t["damping_ratio"] > 50) and np.all(t["log_ratio_exact_eq2"] < math.log(0.05))
+    assert "exact / eq. 2" in " ".join(by_q)
+    _check_png(tmp_path / "fig2_underdamped_rates_ratio.png", (10.0, 4.6), 2, 2)
 
 
 def test_extension_hook(rp, tmp_path):

@@ -4,7 +4,7 @@
 # R = 100 um, E* = 1 MPa, W = 0.04 J/m^2, m = 4.2 ug, tau_L = 0.01 s: omega_b tau_L = 90-130
 # (strongly underdamped; docs/physics.md, "Fig. 2 with the right damping").
 # A coarser noise grid than fig2_kramers_sphere.yaml: the exact solver takes ~10 CPU-s
-# per row at this damping (48 rows: ~8 CPU-min); scripts/reproduce_paper.py runs it.
+# per row at this damping (32 rows: ~6 CPU-min); scripts/reproduce_paper.py runs it.
 name: paper-fig2-underdamped
 contact:
   geometry: sphere
@@ -18,7 +18,7 @@ sweep:
   load:
     reduced: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]   # P/Pc
   noise:
-    inv_K: {start: 2, stop: 30, num: 6}                  # 1/K in s^3/m^2
+    inv_K: {start: 2, stop: 30, num: 4}                  # 1/K in s^3/m^2
 method: [mfpt_underdamped, kramers, kramers_turnover]
 absorb_at: 0.5
 seed: 12345

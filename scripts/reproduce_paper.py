@@ -45,9 +45,11 @@ from noisecontact.sweep.run import run_sweep  # noqa: E402
 
 
 class Context:
-    def __init__(self, out: Path, work: Path, bootstrap: int, seed: int = 0, fig2_grid: str = "full"):
+    def __init__(self, out: Path, work: Path, bootstrap: int, seed: int = 0, fig2_grid: str = "full",
+                 fig2_cache=None):
         self.out, self.work, self.bootstrap, self.seed = out, work, bootstrap, seed
         self.fig2_grid = fig2_grid  # "full" | "reduced" (FIG2_UNDERDAMPED)
+        self.fig2_cache = fig2_cache  # directory of per-row exact solves (fig2_cached_exact), or None
         self.configs = ROOT / "configs"
         self._sweeps: dict = {}
         self.timings: dict = {}
@@ -193,36 +195,66 @@ def constants(ctx):
 
 
 #: the two grids of fig2_underdamped: the shipped config at the solver's default resolution, and
-#: a reduced grid (2 loads x 3 noise values, resolution 0.3: ~3 CPU-s) for the script's CI test
-FIG2_UNDERDAMPED = {"full": {"loads": None, "inv_K": None, "resolution": 1.0},
-                    "reduced": {"loads": (0.3, 0.6), "inv_K": (7.6, 18.8, 30.0), "resolution": 0.3}}
+#: a reduced grid (2 loads x the 3 largest 1/K, resolution 0.3: ~3 CPU-s) for the script's CI test
+FIG2_UNDERDAMPED = {"full": {"loads": None, "noise_index": None, "resolution": 1.0},
+                    "reduced": {"loads": (0.3, 0.6), "noise_index": (1, 2, 3), "resolution": 0.3}}
 
 
-def fig2_underdamped_rates(cfg, grid="full"):
+def fig2_grid_rows(cfg, grid="full"):
+    """The config's grid rows restricted to FIG2_UNDERDAMPED[grid]."""
+    g = FIG2_UNDERDAMPED[grid]
+    rows = cfg.grid()
+    if g["loads"] is None:
+        return rows
+    inv_K = np.round(1.0 / rows.K, 9)
+    levels = np.unique(inv_K)
+    keep = np.isin(np.round(rows.reduced_load, 9), np.round(g["loads"], 9))
+    keep &= np.isin(inv_K, levels[list(g["noise_index"])])
+    return rows.take(np.flatnonzero(keep))
+
+
+def fig2_cached_exact(cfg, rows, resolution, cache=None):
+    """contact_underdamped_rates row by row; with `cache` (a directory) each row's result is
+    stored as JSON (key: grid row index and resolution) and read back on a rerun, so a long
+    run can be resumed or filled by several processes."""
+    from noisecontact.rates.underdamped_mfpt import contact_underdamped_rates
+
+    keys = ("log_rate", "rate_error_estimate", "damping_ratio")
+    out = {k: np.full(len(rows), np.nan) for k in keys}
+    cpu = 0.0
+    for j in range(len(rows)):
+        f = None if cache is None else Path(cache) / f"row{int(rows.index[j])}_res{resolution:g}.json"
+        if f is not None and f.exists():
+            d = json.loads(f.read_text())
+        else:
+            t0 = time.process_time()
+            r = contact_underdamped_rates(cfg.setup, rows.take([j]), resolution=resolution, quasi_stationary=False)
+            d = {k: float(np.asarray(r[k])[0]) for k in keys}
+            d["cpu_s"] = time.process_time() - t0
+            if f is not None:
+                f.parent.mkdir(parents=True, exist_ok=True)
+                f.write_text(json.dumps(d))
+        for k in keys:
+            out[k][j] = d[k]
+        cpu += d.get("cpu_s", 0.0)
+    return out, cpu
+
+
+def fig2_underdamped_rates(cfg, grid="full", cache=None):
     """Per grid row of `cfg` (restricted to FIG2_UNDERDAMPED[grid]): the exact underdamped rate
     (`rates.underdamped_mfpt.contact_underdamped_rates`, the machinery of `method:
     mfpt_underdamped`; at resolution 1 its numbers are that method's), eq. 2 (`method: kramers`)
-    and Mel'nikov-Meshkov (`method: kramers_turnover`).  Returns (rows, dict of arrays) and
-    the CPU seconds of the exact solves."""
+    and Mel'nikov-Meshkov (`method: kramers_turnover`).  Returns (rows, dict of arrays, CPU
+    seconds of the exact solves)."""
     from noisecontact.methods import get_method
-    from noisecontact.rates.underdamped_mfpt import contact_underdamped_rates
 
-    g = FIG2_UNDERDAMPED[grid]
-    rows = cfg.grid()
-    keep = np.ones(len(rows), dtype=bool)
-    if g["loads"] is not None:
-        keep &= np.isin(np.round(rows.reduced_load, 9), np.round(g["loads"], 9))
-        keep &= np.isin(np.round(1.0 / rows.K, 6), np.round(g["inv_K"], 6))
-    rows = rows.take(np.flatnonzero(keep))
-    t0 = time.process_time()
-    ud = contact_underdamped_rates(cfg.setup, rows, resolution=g["resolution"], quasi_stationary=False)
-    cpu = time.process_time() - t0
+    rows = fig2_grid_rows(cfg, grid)
+    ud, cpu = fig2_cached_exact(cfg, rows, FIG2_UNDERDAMPED[grid]["resolution"], cache)
     k = get_method("kramers").run(cfg, rows).columns
     t = get_method("kramers_turnover").run(cfg, rows).columns
     out = {"reduced_load": np.asarray(rows.reduced_load, dtype=float), "P": k["P"], "inv_K": 1.0 / k["K"],
            "barrier_over_kT": k["barrier"] / k["kT_eff"], "damping_ratio": k["damping_ratio"],
-           "log_rate_exact": np.asarray(ud["log_rate"], dtype=float),
-           "rate_error_estimate": np.asarray(ud["rate_error_estimate"], dtype=float),
+           "log_rate_exact": ud["log_rate"], "rate_error_estimate": ud["rate_error_estimate"],
            "log_rate_eq2": np.asarray(k["log_rate"], dtype=float),
            "log_rate_turnover": np.asarray(t["log_rate"], dtype=float)}
     out["log_ratio_exact_eq2"] = out["log_rate_exact"] - out["log_rate_eq2"]
@@ -277,7 +309,7 @@ def fig2_underdamped(ctx):
     grid = ctx.fig2_grid
     cfg = load_config(ctx.configs / "paper_fig2_underdamped.yaml")
     t0 = time.perf_counter()
-    _rows, d, cpu = fig2_underdamped_rates(cfg, grid)
+    _rows, d, cpu = fig2_underdamped_rates(cfg, grid, ctx.fig2_cache)
     ctx.timings["paper_fig2_underdamped"] = time.perf_counter() - t0
     fig = "fig. 2, exact damping"
     tag = "fig2_underdamped"
@@ -362,6 +394,8 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", default=None, help="run only these figure functions (by name)")
     ap.add_argument("--fig2-grid", choices=sorted(FIG2_UNDERDAMPED), default="full",
                     help="grid of fig2_underdamped: the config's (~10 CPU-s per row) or a reduced one (tests)")
+    ap.add_argument("--fig2-cache", type=Path, default=None,
+                    help="directory keeping fig2_underdamped's per-row exact solves (resume a long run)")
     args = ap.parse_args(argv)
     if args.bootstrap < 0:
         print("error: --bootstrap must be >= 0", file=sys.stderr)
@@ -379,7 +413,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     rows = []
     with tempfile.TemporaryDirectory(prefix="noisecontact-paper-") as work:
-        ctx = Context(args.out, Path(work), args.bootstrap, args.seed, args.fig2_grid)
+        ctx = Context(args.out, Path(work), args.bootstrap, args.seed, args.fig2_grid, args.fig2_cache)
         for fig in figures:
             rows.extend(fig(ctx))
     if args.json:

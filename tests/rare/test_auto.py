@@ -21,6 +21,66 @@ def test_auto_uses_the_exact_quadrature_for_overdamped():
     assert list(res.columns["served_by"]) == [b"mfpt", b"mfpt"]
     np.testing.assert_array_equal(res.columns["log_rate"], ref.columns["log_rate"])
     assert np.all(res.columns["rate_stderr"] == 0)
+    # rows served by an exact method carry their measured wall time (not NaN)
+    assert np.all(np.isfinite(res.columns["wall_time"])) and np.all(res.columns["wall_time"] > 0)
+    assert np.all(res.columns["n_steps"] == 0)
+
+
+#: the underdamped solver's resolution in the fast tests below (its default, 1, costs ~3-10
+#: CPU-s per row; at 0.3 its error estimate is ~5-10% at omega_b tau_L ~ 11, 3-6 kT, so a
+#: target between the two rows' estimates splits them)
+LOW_RES = 0.3
+
+
+@pytest.fixture
+def low_res_solver(monkeypatch):
+    """`mfpt_underdamped` (and so auto) at resolution LOW_RES: the same solver and error
+    estimate, on a coarser grid."""
+    from noisecontact.methods import underdamped
+    from noisecontact.rates.underdamped_mfpt import contact_underdamped_rates
+
+    def coarse(setup, rows, resolution=1.0, quasi_stationary=True):
+        return contact_underdamped_rates(setup, rows, resolution=LOW_RES, quasi_stationary=quasi_stationary)
+
+    monkeypatch.setattr(underdamped, "contact_underdamped_rates", coarse)
+    return coarse
+
+
+def test_auto_serves_underdamped_rows_by_the_exact_solver_where_its_estimate_meets_the_target(low_res_solver):
+    """Two rows at omega_b tau_L = 11 (3 and 6 kT): with the target between the solver's
+    two error estimates, the row that meets it is served by mfpt_underdamped (its number,
+    seed-independent, with a measured wall time and the estimate as its error), the other
+    by the stochastic fallback auto would pick without the solver."""
+    cfg0 = make_config([3.0, 6.0], model="underdamped", tau_L=1e-3, methods="[auto]")
+    rows = cfg0.grid()
+    ref = low_res_solver(cfg0.setup, rows)
+    err = ref["rate_error_estimate"]
+    assert err[0] < err[1], err  # the premise of the split (the estimate grows with the barrier here)
+    target = float(np.sqrt(err[0] * err[1]))
+    cfg = make_config([3.0, 6.0], model="underdamped", tau_L=1e-3, target=target, methods="[auto]")
+    names, est = auto.choose_methods(cfg, rows)
+    assert list(names) == ["mfpt_underdamped"] * 2 and np.all(est > 0)
+    fb_names, _ = auto.stochastic_choice(cfg, rows)
+    res = get_method("auto").run(cfg, rows)
+    c = res.columns
+    assert list(c["served_by"]) == [b"mfpt_underdamped", fb_names[1].encode()]
+    assert c["log_rate"][0] == ref["log_rate"][0]  # the solver's own number
+    assert c["log_rate_stderr"][0] == err[0] and c["rate_stderr"][0] == pytest.approx(c["rate"][0] * err[0], rel=1e-12)
+    assert c["rate_ci_low"][0] < c["rate"][0] < c["rate_ci_high"][0]
+    assert c["n_steps"][0] == 0 and c["n_steps"][1] > 0
+    assert np.all(np.isfinite(c["wall_time"])) and np.all(c["wall_time"] > 0)
+    assert any("served by" in w and "mfpt_underdamped error estimate" in w for w in res.warnings)
+    # deterministic: another seed gives the same exact row, bit for bit
+    cfg2 = make_config([3.0], model="underdamped", tau_L=1e-3, target=target, seed=7, methods="[auto]")
+    c2 = get_method("auto").run(cfg2, cfg2.grid()).columns
+    assert c2["served_by"][0] == b"mfpt_underdamped" and c2["log_rate"][0] == c["log_rate"][0]
+
+
+def test_auto_dry_run_names_the_exact_solver_and_its_fallback():
+    cfg = make_config([3.0, 20.0], model="underdamped", tau_L=1e-3, target=0.05, methods="[auto]")
+    lines = auto.auto_dry_run_lines(cfg, cfg.grid())
+    assert lines[0].startswith("auto -> mfpt_underdamped 2 rows") and "else the fallback" in lines[0]
+    assert all("; else langevin" in s or "; else ams" in s for s in lines[1:]), lines
 
 
 @pytest.mark.slow

@@ -188,3 +188,29 @@ def test_ams_sweep_bit_identical_across_worker_counts(tmp_path):
     for k in ta:
         if k != "wall_time":
             np.testing.assert_array_equal(ta[k], tb[k], err_msg=k)
+
+
+#: the remaining factor of the calibrated AMS cost estimate (docs/rare-events.md, "Cost
+#: estimate: calibration": measured / estimated steps 0.66-2.74 over 13 points)
+AMS_COST_FACTOR = 3.0
+
+
+@pytest.mark.parametrize("model, tau_L, bkt, target, noise", [
+    ("overdamped", 0.01, 10.0, 0.1, "barrier_over_kT"),
+    ("underdamped", 1e-4, 5.0, 0.1, "barrier_over_kT"),  # omega_b tau_L = 1.1
+    ("contact", 0.01, 10.0, 0.15, "K"),  # 10 kT_c
+])
+def test_ams_cost_estimate_within_its_documented_factor(model, tau_L, bkt, target, noise):
+    """The steps an AMS row takes (deterministic given the seed) against
+    `langevin.ams.expected_steps`, which drives auto's choice: within AMS_COST_FACTOR either
+    way at three cheap points (0.1-0.4 CPU-s each)."""
+    from noisecontact.langevin.ams import expected_steps
+    from rare_helpers import contact_K
+
+    value = contact_K(bkt) if noise == "K" else bkt
+    cfg = make_config([value], model=model, tau_L=tau_L, target=target, noise=noise)
+    rows = cfg.grid()
+    est = expected_steps(cfg.setup, cfg.section("langevin"), cfg.section("ams"), float(rows.reduced_load[0]),
+                         float(rows.K[0]), target)
+    steps = float(get_method("ams").run(cfg, rows).columns["n_steps"][0])
+    assert 1.0 / AMS_COST_FACTOR <= steps / est <= AMS_COST_FACTOR, (steps, est)

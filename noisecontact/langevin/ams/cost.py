@@ -1,29 +1,87 @@
-"""A-priori cost of AMS for a grid row (for `method: auto` and `sweep --dry-run`)."""
+"""A-priori cost of AMS for a grid row (for `method: auto` and `sweep --dry-run`).
+
+The structural estimate (`expected_steps(..., calibrated=False)`): per replica
+(flux_cycles + particles (1 + ln(1/p) / k)) excursions of ~ (4 / k_well) / dt steps (times
+sqrt(eps k_well) for the underdamped model at weak friction: many oscillations per
+excursion), and relvar / target^2 replicas (at least `ams.min_replicas`), relvar =
+2 / flux_cycles + 1.5 (1 + ln 1/p) / particles the per-replica relative variance,
+p ~ T_cycle / T_pred.
+
+Calibration (`calibrated=True`, the default): measured steps per replica and measured
+per-replica variance (replicas x reported se^2) against the two structural parts, per model
+and damping (scripts/bench_ams_cost.py; the table and the remaining factor are in
+docs/rare-events.md, "Cost estimate: calibration"):
+
+* steps per replica x f ((1 + ln 1/p) / 10)^b, (f, b) = STEP_FACTOR[model];
+* relvar x the same form with VARIANCE_FACTOR[model], and 1.1 relvar / target^2 replicas
+  (1.1: the driver's overshoot when it sizes the next stage).  For `underdamped` the
+  variance factor goes from its moderate-friction form (measured at omega_b tau_L ~ 1) to
+  its weak-friction one (11-113) as a smooth step in ln(omega_b tau_L) centred on
+  UNDERDAMPED_TURN: with the energy score the per-replica variance grows like
+  (ln 1/p)^2.4 at moderate friction, where the energy is a poor reaction coordinate, and
+  like ln(1/p) (as the structural estimate has it) at weak friction.
+"""
 from __future__ import annotations
 
 import math
 
+from ...contact.base import reduced_curvature
 from ..models import Stepper
 from .driver import ln_inv_p_estimate, prepare_ams_row, replica_size
 
 #: measured AMS throughput (steps per CPU-second, scalar kernel; scripts/bench_rare.py)
 STEPS_PER_CPU_S = 1.1e7
 
+#: calibration (module docstring; fitted to the scripts/bench_ams_cost.py measurements in
+#: docs/rare-events.md): (factor at 1 + ln(1/p) = 10, log-log slope in 1 + ln(1/p)) of
+#: measured / structural steps per replica, and of measured / structural per-replica
+#: variance (underdamped variance: the (moderate friction, weak friction) pair).
+#: contact_overdamped runs the overdamped kernels and takes their values (not measured).
+STEP_FACTOR = {"overdamped": (1.70, -0.25), "contact_overdamped": (1.70, -0.25), "underdamped": (0.85, 0.42),
+               "contact": (0.82, 0.0)}
+VARIANCE_FACTOR = {"overdamped": (0.68, 0.0), "contact_overdamped": (0.68, 0.0),
+                   "underdamped": ((2.5, 1.4), (0.55, 0.0)), "contact": (0.72, 0.0)}
+#: omega_b tau_L at the middle of the underdamped model's moderate-to-weak friction step
+UNDERDAMPED_TURN = 3.6
 
-def expected_steps(setup, lopts, aopts, s: float, K: float, target: float) -> float:
-    """A-priori AMS cost in steps for relative error `target` (for `auto` and --dry-run):
-    per replica (flux_cycles + particles (1 + ln(1/p) / k)) excursions of ~ (2 / k_well) / dt
-    steps, and ~ (2 / flux_cycles + 1.5 (1 + ln 1/p) / particles) / target^2 replicas, with
-    p ~ T_cycle / T_pred.  Within a factor ~3 of the measured cost (scripts/bench_rare.py)."""
+
+def _power(fb, ln_inv_p: float) -> float:
+    return fb[0] * ((1.0 + ln_inv_p) / 10.0) ** fb[1]
+
+
+def step_correction(model: str, ln_inv_p: float) -> float:
+    """Measured / structural AMS steps per replica (the STEP_FACTOR fit)."""
+    return _power(STEP_FACTOR.get(model, (1.0, 0.0)), ln_inv_p)
+
+
+def variance_correction(model: str, damping_ratio: float, ln_inv_p: float) -> float:
+    """Measured / structural per-replica relative variance (the VARIANCE_FACTOR fit); for
+    the underdamped model a smooth step in ln(omega_b tau_L) between its two regimes."""
+    fv = VARIANCE_FACTOR.get(model, (1.0, 0.0))
+    if isinstance(fv[0], tuple):
+        w = 1.0 / (1.0 + (damping_ratio / UNDERDAMPED_TURN) ** 2)  # 1 at moderate, 0 at weak friction
+        return math.exp(w * math.log(_power(fv[0], ln_inv_p)) + (1.0 - w) * math.log(_power(fv[1], ln_inv_p)))
+    return _power(fv, ln_inv_p)
+
+
+def expected_steps(setup, lopts, aopts, s: float, K: float, target: float, calibrated: bool = True) -> float:
+    """A-priori AMS cost in steps for relative error `target` (for `auto` and --dry-run);
+    the module docstring gives the estimate and its calibration."""
     rs = prepare_ams_row(setup, lopts, aopts, s, K)
     pb = rs.problem
     k_well = max(pb.k_scale, 1e-12)
     exc = max(20.0, 4.0 / (k_well * rs.dt))
+    damping = 0.0
     if pb.model.stepper is Stepper.UNDERDAMPED:  # weak friction: many oscillations per excursion
         exc *= max(1.0, math.sqrt(pb.eps * pb.k_scale))
+        damping = math.sqrt(pb.eps * abs(float(reduced_curvature(pb.c, pb.q_barrier))))  # omega_b tau_L
     ln_inv_p = ln_inv_p_estimate(rs)
     N, nc = replica_size(rs, aopts)
     per_rep = exc * (nc + N * (1.0 + ln_inv_p / aopts.kill))
     relvar = 2.0 / nc + 1.5 * (1.0 + ln_inv_p) / N
-    reps = max(aopts.min_replicas, relvar / target**2)
-    return per_rep * reps
+    if not calibrated:
+        return per_rep * max(aopts.min_replicas, relvar / target**2)
+    name = pb.model.name
+    per_rep *= step_correction(name, ln_inv_p)
+    relvar *= variance_correction(name, damping, ln_inv_p)
+    return per_rep * max(aopts.min_replicas, 1.1 * relvar / target**2)

@@ -191,7 +191,8 @@ def test_ams_sweep_bit_identical_across_worker_counts(tmp_path):
 
 
 #: the remaining factor of the calibrated AMS cost estimate (docs/rare-events.md, "Cost
-#: estimate: calibration": measured / estimated steps 0.66-2.74 over 13 points)
+#: estimate: calibration": measured / estimated steps 0.66-2.74 over 13 points from
+#: omega_b tau_L ~ 1 up; the strong-friction underdamped point, 4.4x, is outside the fit)
 AMS_COST_FACTOR = 3.0
 
 

@@ -19,7 +19,8 @@ docs/rare-events.md, "Cost estimate: calibration"):
   its weak-friction one (11-113) as a smooth step in ln(omega_b tau_L) centred on
   UNDERDAMPED_TURN: with the energy score the per-replica variance grows like
   (ln 1/p)^2.4 at moderate friction, where the energy is a poor reaction coordinate, and
-  like ln(1/p) (as the structural estimate has it) at weak friction.
+  like ln(1/p) (as the structural estimate has it) at weak friction.  Not fitted: strong
+  friction (omega_b tau_L ~ 0.1, energy score: measured 4.4x above this estimate at 10 kT).
 """
 from __future__ import annotations
 

@@ -7,8 +7,11 @@ At a handful of points per model and damping (sphere, P/Pc = 0.5, the paper's pa
 m = 4.2 ug; tau_L sets omega_b tau_L of the underdamped model), runs `method: ams` at a
 modest target and prints estimated steps, measured `n_steps` (mean over seeds), their ratio,
 the replicas used and the measured steps per CPU-second.  --raw reports the uncorrected
-estimate (`expected_steps(..., calibrated=False)`).  The table in docs/rare-events.md
-("Cost estimate: calibration") comes from this script.
+estimate (`expected_steps(..., calibrated=False)`), --estimate-only skips the AMS runs.
+The table in docs/rare-events.md ("Cost estimate: calibration") comes from this script:
+measured steps from a --raw run (3 seeds for the first four points, 1 for the rest), the
+calibrated estimates from --estimate-only.  ~10 CPU-min in all, most of it the
+strong-friction underdamped point (2000 replicas).
 """
 from __future__ import annotations
 

@@ -84,7 +84,11 @@ def test_auto_dry_run_names_the_exact_solver_and_its_fallback():
 
 
 @pytest.mark.slow
-def test_auto_picks_brute_force_at_low_and_ams_at_high_barrier():
+def test_auto_picks_brute_force_at_low_and_ams_at_high_barrier(monkeypatch):
+    """The stochastic dispatch (step 3 of auto), with the exact underdamped solver not
+    offered (EXACT_SOLVERS emptied: otherwise it serves both rows, its estimate here being
+    ~1e-4 against the 10% target)."""
+    monkeypatch.setattr(auto, "EXACT_SOLVERS", {})
     cfg = make_config([3.0, 14.0], model="underdamped", tau_L=0.0005, target=0.1, methods="[auto]")
     rows = cfg.grid()
     names, est = auto.choose_methods(cfg, rows)

@@ -35,7 +35,7 @@ def cli():
 
 # ----------------------------------------------------------------------------------
 @cli.command()
-@click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
+@click.argument("config_path", metavar="CONFIG", type=click.Path())
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
               help="Results file (HDF5). Default: <config name>.h5 (<config name>.shard-I-of-N.h5 "
                    "with --shard) in the current folder.")

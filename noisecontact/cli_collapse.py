@@ -269,7 +269,7 @@ def plot(results_path, out_dir, methods):
 
 
 @click.command()
-@click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
+@click.argument("config_path", metavar="CONFIG", type=click.Path())
 @click.option("--out", "out_path", type=click.Path(dir_okay=False), default=None,
               help="PNG file (default: <config name>_landscape.png).")
 @click.option("--loads", default=None, metavar="S1,S2,...",

@@ -19,7 +19,7 @@ from typing import Any, Callable, Mapping
 
 from .errors import ConfigError
 from .methods.table import get_method, known_methods
-from .readers import check_keys, load_yaml, read_choice, read_int
+from .readers import MAX_CONFIG_BYTES, check_keys, decode_config, describe_value, load_yaml, read_choice, read_int
 from .rows import TaskRows
 
 # ----------------------------------------------------------------------------------
@@ -94,8 +94,12 @@ class Config:
 def parse_config(text: str) -> Config:
     """Parse and validate YAML text.  Raises ConfigError (an InputError) on any problem."""
     raw = load_yaml(text)
+    if raw is None:
+        raise ConfigError("", "the config is empty; it is a YAML mapping of keys (name, contact, particle, "
+                              "sweep, method, ...): see configs/quickstart.yaml")
     if not isinstance(raw, Mapping):
-        raise ConfigError("", "the config must be a YAML mapping of keys (name, contact, particle, sweep, method, ...)")
+        raise ConfigError("", f"the config must be a YAML mapping of keys (name, contact, particle, sweep, "
+                              f"method, ...), got {describe_value(raw)}")
     system = raw.get("system", "contact")
     read_choice(system, "system", tuple(sorted(SYSTEMS)))
     parse_system, system_keys = SYSTEMS[system]()
@@ -104,7 +108,7 @@ def parse_config(text: str) -> Config:
 
     name = raw.get("name", "")
     if not isinstance(name, str):
-        raise ConfigError("name", f"expected a string, got {name!r}")
+        raise ConfigError("name", f"expected a string, got {describe_value(name)}")
     seed = read_int(raw.get("seed", 0), "seed", low=0, high=2**63 - 1)
 
     method_raw = raw["method"]
@@ -129,9 +133,15 @@ def parse_config(text: str) -> Config:
 
 
 def load_config(path) -> Config:
+    """Read and parse a config file; one-line ConfigError for a file that is not a readable UTF-8
+    YAML config (a directory, binary, Latin-1 or UTF-16, larger than readers.MAX_CONFIG_BYTES)."""
+    import os
+
+    if os.path.isdir(path):
+        raise ConfigError("", f"{path}: is a directory; CONFIG is a YAML file (see configs/)")
     try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_CONFIG_BYTES + 1)
     except OSError as exc:
         raise ConfigError("", f"cannot read config {path}: {exc.strerror}") from None
-    return parse_config(text)
+    return parse_config(decode_config(data, str(path)))

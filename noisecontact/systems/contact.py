@@ -17,6 +17,29 @@ from ..rows import TaskRows
 #: top-level config keys this system owns
 CONTACT_KEYS = frozenset({"contact", "particle", "absorb_at", "sweep"})
 
+# Validated ranges (closed; docs/config.md, "Allowed ranges").  Wide enough for any soft or hard
+# adhesive contact, narrow enough that every SI scale (Pc, U_b, a2(0), tau0 = gamma a2(0)^2 / U_b)
+# is a finite float for any combination, and checked at both ends by tests/sweep/test_bad_inputs.py.
+E_STAR_RANGE = (10.0, 1e12)  # Pa: the softest gels .. diamond
+W_RANGE = (1e-5, 10.0)  # J/m^2: weakest van der Waals .. chemical bonding
+RADIUS_RANGE = (1e-9, 1.0)  # m: sphere radius R and punch radius, a nanometre .. a metre
+BETA_RANGE = (0.1, 89.9)  # deg: at 0 Pc ~ 1/tan^3(beta) diverges, at 90 it vanishes
+MASS_RANGE = (1e-21, 1e3)  # kg: a 10 nm particle .. a tonne
+TAU_RANGE = (1e-12, 1e6)  # s: velocity relaxation time
+#: barrier / kT_eff of every row.  Above: the deterministic methods hold to 5000 (their log-rates
+#: are finite where the rate underflows, tests/unit/test_rates.py); below 1e-6 the MFPT quadrature
+#: overflows (exp(u / kT) with u up to 1e6 kT at the absorbing point's far side).
+BARRIER_OVER_KT_RANGE = (1e-6, 5000.0)
+#: the Langevin-type methods form their time scale exp(barrier / kT) as a float (censoring time,
+#: step budget): exp(709) is the largest double, 600 leaves room for the prefactor
+STOCHASTIC_MAX_BARRIER_OVER_KT = 600.0
+STOCHASTIC_METHODS = ("langevin", "ams")
+
+
+def read_range(raw, path: str, bounds: tuple, unit: str = "") -> float:
+    """read_float on the closed interval `bounds`."""
+    return read_float(raw, path, low=bounds[0], high=bounds[1], low_open=False, high_open=False, unit=unit)
+
 
 
 @dataclass(frozen=True)
@@ -81,14 +104,12 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
     check_keys(contact, "contact", {"geometry", "E_star", "W", *extra},
                required=("geometry", "E_star", "W", *extra))
     kwargs = {
-        "E_star": read_float(contact["E_star"], "contact.E_star", low=0, unit="Pa"),
-        "W": read_float(contact["W"], "contact.W", low=0, unit="J/m^2"),
+        "E_star": read_range(contact["E_star"], "contact.E_star", E_STAR_RANGE, unit="Pa"),
+        "W": read_range(contact["W"], "contact.W", W_RANGE, unit="J/m^2"),
     }
     for key, (arg, unit, _desc) in extra.items():
-        if key == "beta_deg":
-            kwargs[arg] = read_float(contact[key], f"contact.{key}", low=0, high=90, unit=unit)
-        else:
-            kwargs[arg] = read_float(contact[key], f"contact.{key}", low=0, unit=unit)
+        bounds = BETA_RANGE if key == "beta_deg" else RADIUS_RANGE
+        kwargs[arg] = read_range(contact[key], f"contact.{key}", bounds, unit=unit)
     landscape = cls(**kwargs)
     Pc = landscape.critical_load
     if not (math.isfinite(Pc) and Pc < 0 and math.isfinite(landscape.energy_scale)):
@@ -98,8 +119,8 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
     if particle is None:
         raise ConfigError("particle", "required section is missing (m, tau_L)")
     check_keys(particle, "particle", {"m", "tau_L"}, required=("m", "tau_L"))
-    m = read_float(particle["m"], "particle.m", low=0, unit="kg")
-    tau_L = read_float(particle["tau_L"], "particle.tau_L", low=0, unit="s")
+    m = read_range(particle["m"], "particle.m", MASS_RANGE, unit="kg")
+    tau_L = read_range(particle["tau_L"], "particle.tau_L", TAU_RANGE, unit="s")
 
     absorb_at = 0.5 if "absorb_at" not in raw else read_float(
         raw["absorb_at"], "absorb_at", low=0, high=1, high_open=False)
@@ -115,6 +136,9 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
     else:
         values = read_values(load_raw, "sweep.load.newton", low=Pc, high=0, unit="N (Pc..0)")
     noise_kind, noise_values = parse_noise(sweep["noise"])
+    s = values / Pc if load_kind == "newton" else values
+    check_barrier_over_kT(noise_kind, noise_values, landscape.energy_scale * landscape.reduced_barrier(s), s,
+                          0.5 * m * tau_L, methods)
     return ContactSetup(landscape, m, tau_L, absorb_at, load_kind, tuple(values.tolist()),
                         noise_kind, tuple(noise_values.tolist()))
 
@@ -122,5 +146,45 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
 def parse_noise(noise) -> tuple[str, np.ndarray]:
     kind, raw = read_one_of(noise, "sweep.noise", {"K", "inv_K", "barrier_over_kT"},
                             "'K' (m^2/s^3), 'inv_K' (s^3/m^2) or 'barrier_over_kT'")
-    unit = {"K": "m^2/s^3", "inv_K": "s^3/m^2", "barrier_over_kT": ""}[kind]
+    if kind == "barrier_over_kT":
+        lo, hi = BARRIER_OVER_KT_RANGE
+        return kind, read_values(raw, "sweep.noise.barrier_over_kT", low=lo, high=hi, low_open=False,
+                                 high_open=False)
+    unit = {"K": "m^2/s^3", "inv_K": "s^3/m^2"}[kind]
     return kind, read_values(raw, f"sweep.noise.{kind}", low=0, unit=unit)
+
+
+def check_barrier_over_kT(kind: str, values: np.ndarray, barriers: np.ndarray, s: np.ndarray, kT_per_K: float,
+                          methods) -> None:
+    """ConfigError unless barrier / kT_eff of every row (every load x noise value) lies in
+    BARRIER_OVER_KT_RANGE, and below STOCHASTIC_MAX_BARRIER_OVER_KT for the Langevin-type methods.
+    O(loads + noise values): only the extremes of the products are formed.  `kT_per_K` = kT_eff / K."""
+    lo, hi = BARRIER_OVER_KT_RANGE
+    stochastic = [m for m in methods if m in STOCHASTIC_METHODS]
+    if stochastic:
+        hi = min(hi, STOCHASTIC_MAX_BARRIER_OVER_KT)
+    path = f"sweep.noise.{kind}"
+    values = np.asarray(values, dtype=float)
+    barriers = np.asarray(barriers, dtype=float)
+    if kind == "barrier_over_kT":
+        if values.max() > hi:
+            raise ConfigError(path, f"{values.max():g} is above {hi:g}, the largest barrier/kT_eff method "
+                                    f"{stochastic[0]} can handle (its time scale exp(barrier/kT_eff) must be "
+                                    "a float); use the deterministic methods there")
+        return
+    K = values if kind == "K" else 1.0 / values
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        ratio_hi = barriers.max() / (kT_per_K * K.min())
+        ratio_lo = barriers.min() / (kT_per_K * K.max())
+    bad = []
+    if not ratio_lo >= lo:  # the largest K over the lowest barrier
+        bad = [ratio_lo, "largest ", K.max(), s[int(np.argmin(barriers))], ""]
+    elif not ratio_hi <= hi:  # the smallest K over the highest barrier
+        bad = [ratio_hi, "smallest ", K.min(), s[int(np.argmax(barriers))],
+               f" for method {stochastic[0]}" if stochastic else ""]
+    if bad:
+        ratio, which, Kx, sx, who = bad
+        which = which if K.size > 1 else ""
+        raise ConfigError(path, f"the {which}K = {Kx:.4g} m^2/s^3 at P/Pc = {sx:.6g} gives barrier/kT_eff = "
+                                f"{ratio:.4g}, outside the allowed [{lo:g}, {hi:g}]{who}; "
+                                "change the noise values (or give barrier_over_kT)")

@@ -30,9 +30,13 @@ import numpy as np
 from ..errors import ConfigError
 from ..readers import check_keys, join, noise_to_K, read_float, read_int, read_one_of, read_values
 from ..rows import TaskRows
-from .contact import parse_noise
+from .contact import MASS_RANGE, TAU_RANGE, parse_noise, read_range
 
 MAX_REDUCED_BIAS = 100.0
+# validated ranges (closed; docs/config.md, "Allowed ranges"); m and tau_L as for contacts
+WAVELENGTH_RANGE = (1e-10, 1.0)  # m: atomic corrugation .. a metre
+U_B_RANGE = (1e-25, 1e-3)  # J: far below kT_room (4e-21 J) .. macroscopic
+INERTIA_RANGE = (1.0, 10.0)  # mu = 1 + I / (m r^2): 1 sliding, 7/5 a solid sphere, 5/3 a shell
 
 
 @dataclass(frozen=True)
@@ -137,11 +141,11 @@ def parse_rolling(raw: Mapping, methods) -> RollingSetup:
         raise ConfigError("rolling", "required section is missing (wavelength, U_b, m, tau_L)")
     check_keys(r, "rolling", {"wavelength", "U_b", "m", "tau_L", "inertia_factor"},
                required=("wavelength", "U_b", "m", "tau_L"))
-    wavelength = read_float(r["wavelength"], "rolling.wavelength", low=0, unit="m")
-    U_b = read_float(r["U_b"], "rolling.U_b", low=0, unit="J")
-    m = read_float(r["m"], "rolling.m", low=0, unit="kg")
-    tau_L = read_float(r["tau_L"], "rolling.tau_L", low=0, unit="s")
-    mu = read_float(r.get("inertia_factor", 1.4), "rolling.inertia_factor", low=0)
+    wavelength = read_range(r["wavelength"], "rolling.wavelength", WAVELENGTH_RANGE, unit="m")
+    U_b = read_range(r["U_b"], "rolling.U_b", U_B_RANGE, unit="J")
+    m = read_range(r["m"], "rolling.m", MASS_RANGE, unit="kg")
+    tau_L = read_range(r["tau_L"], "rolling.tau_L", TAU_RANGE, unit="s")
+    mu = read_range(r.get("inertia_factor", 1.4), "rolling.inertia_factor", INERTIA_RANGE)
     Fc = math.pi * U_b / wavelength
     if not (math.isfinite(Fc) and Fc > 0):
         raise ConfigError("rolling", "U_b / wavelength gives no finite critical force")

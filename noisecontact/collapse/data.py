@@ -17,6 +17,10 @@ import h5py
 import numpy as np
 
 from ..errors import InputError
+from ..readers import clip
+
+#: K and 1/K of a CSV row must both be normal floats (K = 1e-320 gives 1/K = inf and a singular fit)
+CSV_NOISE_RANGE = (1e-300, 1e300)
 
 
 @dataclass(frozen=True)
@@ -252,12 +256,14 @@ def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=N
         v = r[i].strip()
         if v == "" and allow_empty:
             return math.nan
+        if v == "":
+            raise InputError(f"{path}: line {lineno}: column '{name}' is empty")
         try:
             x = float(v)
         except ValueError:
-            raise InputError(f"{path}: line {lineno}: column '{name}' value {v!r} is not a number") from None
+            raise InputError(f"{path}: line {lineno}: column '{name}' value {clip(v)!r} is not a number") from None
         if not math.isfinite(x):
-            raise InputError(f"{path}: line {lineno}: column '{name}' value {v!r} is not finite")
+            raise InputError(f"{path}: line {lineno}: column '{name}' value {clip(v)!r} is not finite")
         return x
 
     P, N, R, S = [], [], [], []
@@ -268,8 +274,9 @@ def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=N
         p = cell(r, i_load, lineno, names[0])
         k = cell(r, i_noise, lineno, names[1])
         rate = cell(r, i_rate, lineno, names[2])
-        if k <= 0:
-            raise InputError(f"{path}: line {lineno}: {names[1]} must be > 0 (got {k:g})")
+        if not CSV_NOISE_RANGE[0] <= k <= CSV_NOISE_RANGE[1]:
+            raise InputError(f"{path}: line {lineno}: {names[1]} = {k:g} is out of range; allowed "
+                             f"[{CSV_NOISE_RANGE[0]:g}, {CSV_NOISE_RANGE[1]:g}] (so that K and 1/K are both finite)")
         if rate <= 0:
             raise InputError(f"{path}: line {lineno}: {names[2]} must be > 0 to take its logarithm (got {rate:g})")
         P.append(p)
@@ -282,6 +289,11 @@ def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=N
                                  "leave it empty for none")
             S.append(se)
     P, N, R = np.array(P), np.array(N), np.array(R)
+    if np.any(P > 0) and np.any(P < 0):
+        i, j = int(np.flatnonzero(P > 0)[0]), int(np.flatnonzero(P < 0)[0])
+        raise InputError(f"{path}: column '{names[0]}' has loads of both signs (line {linenos[i]}: {P[i]:g}, "
+                         f"line {linenos[j]}: {P[j]:g}); give every load with the sign of the measurement "
+                         "(tensile loads all negative or all positive)")
     log_se = None
     if i_se is not None:
         S = np.array(S)
@@ -291,7 +303,12 @@ def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=N
             raise InputError(f"{path}: line {lineno}: column '{names[3]}' is empty while other rows have it; "
                              "give every row an error or none (or pass --unweighted)")
         if have.all():
-            log_se = S / R
+            with np.errstate(over="ignore"):
+                log_se = S / R
+            if not np.all(np.isfinite(log_se)):
+                lineno = linenos[int(np.flatnonzero(~np.isfinite(log_se))[0])]
+                raise InputError(f"{path}: line {lineno}: {names[3]} / {names[2]} overflows; "
+                                 "the relative error of a rate must be a finite number")
     inv_K = N if kind == "inv_K" else 1.0 / N
     return RateTable(load=np.abs(P), inv_K=inv_K, log_rate=np.log(R), log_stderr=log_se, source=str(path),
                      kind="csv", load_name="P", load_sign=_sign(P), rate_units="rate units", constants={})

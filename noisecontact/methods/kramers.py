@@ -33,8 +33,16 @@ def run_kramers_moderate(config, rows) -> MethodResult:
     return MethodResult(columns)
 
 
+#: CPU-s per row, measured (process time of run_kramers on 65536-row batches: sphere 1.5e-6,
+#: cone 1.7e-6, flat 2.5e-7; a whole 262144-row sphere sweep, storage included, 1.2e-6 per row,
+#: as the 11.7 s of 10^7 rows in issue 15, which the old 1e-7 estimated at 1 CPU-s)
+KRAMERS_ROW_COST = {"flat": 5e-7}
+KRAMERS_ROW_COST_DEFAULT = 1.5e-6
+
+
 def kramers_cost(config, rows):
-    return np.full(len(rows), 1e-7)
+    geometry = getattr(getattr(config.setup, "landscape", None), "geometry", "")
+    return np.full(len(rows), KRAMERS_ROW_COST.get(geometry, KRAMERS_ROW_COST_DEFAULT))
 
 
 KRAMERS = Method("kramers", run_kramers, dict(COMMON_COLUMNS), cost=kramers_cost, batch_size=1 << 16,

@@ -19,8 +19,13 @@ def run_mfpt(config, rows) -> MethodResult:
     return MethodResult(columns)
 
 
+#: CPU-s per row, measured (process time, 2048-row batches, sphere/cone/flat 6.1e-4 / 6.2e-4 /
+#: 6.7e-4, barrier/kT 2..40; it was 2e-4, a third of that)
+MFPT_ROW_COST = 6.5e-4
+
+
 def mfpt_cost(config, rows):
-    return np.full(len(rows), 2e-4)
+    return np.full(len(rows), MFPT_ROW_COST)
 
 
 MFPT = Method("mfpt", run_mfpt, dict(COMMON_COLUMNS), cost=mfpt_cost, batch_size=2048,

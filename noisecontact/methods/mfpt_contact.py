@@ -22,8 +22,13 @@ def run_mfpt_contact(config, rows) -> MethodResult:
     return MethodResult(columns)
 
 
+#: CPU-s per row, measured (process time, 2048-row batches, sphere/cone/flat 3.9e-4 / 3.0e-4 /
+#: 3.4e-4, barrier/kT 2..40)
+MFPT_CONTACT_ROW_COST = 4e-4
+
+
 def mfpt_contact_cost(config, rows):
-    return np.full(len(rows), 2e-4)
+    return np.full(len(rows), MFPT_CONTACT_ROW_COST)
 
 
 MFPT_CONTACT = Method("mfpt_contact", run_mfpt_contact, dict(COMMON_COLUMNS), cost=mfpt_contact_cost,

@@ -27,18 +27,35 @@ def _fail_input(message: str):
     raise InputError(message)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
+             epilog="""Examples:
+
+\b
+  noisecontact sweep configs/quickstart.yaml --dry-run
+  noisecontact sweep configs/quickstart.yaml         # -> quickstart.h5
+  noisecontact info quickstart.h5
+  noisecontact COMMAND --help                        # options and examples of one command
+""")
 @click.version_option(__version__, prog_name="noisecontact")
 def cli():
     """Noise-activated rupture of soft adhesive contacts: batch sweeps of escape rates."""
 
 
 # ----------------------------------------------------------------------------------
-@cli.command()
+@cli.command(short_help="Run the sweep of a YAML config and write its rates to an HDF5 file.",
+             epilog="""Examples:
+
+\b
+  noisecontact sweep configs/quickstart.yaml --dry-run      # grid, methods, cost; writes nothing
+  noisecontact sweep configs/quickstart.yaml                # -> ./quickstart.h5
+  noisecontact sweep big.yaml -o runs/big.h5 --workers 8 --max-batch 64
+  noisecontact sweep big.yaml --resume                      # continue after a kill or SIGTERM
+  noisecontact sweep big.yaml --shard 3/10                  # -> big.shard-3-of-10.h5
+""")
 @click.argument("config_path", metavar="CONFIG", type=click.Path())
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
-              help="Results file (HDF5). Default: <config name>.h5 (<config name>.shard-I-of-N.h5 "
-                   "with --shard) in the current folder.")
+              help="Results file (HDF5). Default: the config file's stem + .h5 (configs/x.yaml -> x.h5; "
+                   "x.shard-I-of-N.h5 with --shard I/N) in the current folder.")
 @click.option("--overwrite", is_flag=True, help="Replace an existing results file (and discard unfinished work).")
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted run of the same config/seed/shard from its journal "
@@ -55,8 +72,13 @@ def cli():
 def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run, workers, quiet):
     """Run the sweep described by CONFIG (YAML) and write rates to an HDF5 file.
 
-    Exit codes: 0 done, 2 bad input, 75 stopped by SIGTERM/SIGINT/SIGUSR1 after committing
-    finished work (rerun with --resume), 1 other failure.
+    SIGTERM, SIGINT (Ctrl-C) and SIGUSR1 (SLURM's warning signal with --signal=USR1) stop the
+    sweep after committing its finished work to the journal <output>.partial.d; rerun with
+    --resume to continue.
+
+    Exit codes: 0 done, 2 bad input (one line naming the key and its allowed range; nothing
+    written), 75 stopped by SIGTERM/SIGINT/SIGUSR1 after committing finished work (rerun with
+    --resume), 1 other failure.
     """
     from .config import load_config
     from .sweep.run import check_output, plan, run_sweep
@@ -111,7 +133,12 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
 
 
 # ----------------------------------------------------------------------------------
-@cli.command()
+@cli.command(short_help="Print a readable summary of a results file.",
+             epilog="""Example:
+
+\b
+  noisecontact info quickstart.h5
+""")
 @click.argument("path", metavar="FILE", type=click.Path(dir_okay=False))
 def info(path):
     """Print a readable summary of a results file."""

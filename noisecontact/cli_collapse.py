@@ -153,7 +153,15 @@ def _check_png_arg(path):
     return check_png_path(path)
 
 
-@click.command()
+@click.command(short_help="Fit the collapse law to rates (HDF5 results or a CSV table) with error bars.",
+               epilog="""Examples:
+
+\b
+  noisecontact collapse quickstart.h5 --method mfpt
+  noisecontact collapse quickstart.h5 --method mfpt --compare
+  noisecontact collapse quickstart.h5 --method mfpt --fix n=1.5 --plot fit.png --save
+  noisecontact collapse lab.csv --noise-col inv_K --json     # columns load, inv_K, rate[, rate_stderr]
+""")
 @click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=True))
 @click.option("--method", default=None, help="Method of an HDF5 file (default: its only method).")
 @click.option("--model", default="barrier", show_default=True, metavar="barrier|shifted",
@@ -247,7 +255,13 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
             click.echo(f"saved {input_path}:{key}", err=True)
 
 
-@click.command()
+@click.command(short_help="Arrhenius plots of every method of a results file, side by side.",
+               epilog="""Examples:
+
+\b
+  noisecontact plot quickstart.h5                 # -> ./quickstart_arrhenius.png
+  noisecontact plot quickstart.h5 --out figs/ --method kramers --method mfpt
+""")
 @click.argument("results_path", metavar="RESULTS", type=click.Path(dir_okay=False))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=".", show_default=True,
               help="Directory for the PNG (created if missing).")
@@ -268,14 +282,20 @@ def plot(results_path, out_dir, methods):
     click.echo(f"wrote {path}")
 
 
-@click.command()
+@click.command(short_help="Plot the energy landscape U(a) of a config's contact at several loads (fig. 1b).",
+               epilog="""Examples:
+
+\b
+  noisecontact landscape configs/quickstart.yaml               # -> ./quickstart_landscape.png
+  noisecontact landscape configs/cone.yaml --out U.png --loads 0,0.5,0.9
+""")
 @click.argument("config_path", metavar="CONFIG", type=click.Path())
 @click.option("--out", "out_path", type=click.Path(dir_okay=False), default=None,
-              help="PNG file (default: <config name>_landscape.png).")
+              help="PNG file (default: the config file's stem + _landscape.png in the current folder).")
 @click.option("--loads", default=None, metavar="S1,S2,...",
               help="Reduced loads P/Pc in [0, 1] (default 0,0.2,0.4,0.6,0.8,1).")
 def landscape(config_path, out_path, loads):
-    """Plot U(a) at several loads (fig. 1b) for the contact of CONFIG."""
+    """Plot U(a) at several loads (fig. 1b) for the contact of CONFIG (YAML)."""
     from .config import load_config
     from .plotting import check_png_path, plot_landscape
 

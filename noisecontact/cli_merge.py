@@ -8,7 +8,13 @@ from .store import describe_rows, merge_parts
 from .sweep.shard import shard_owners
 
 
-@click.command()
+@click.command(short_help="Combine the shard files of one sweep into one results file.",
+               epilog="""Examples:
+
+\b
+  noisecontact merge big.shard-*-of-10.h5 -o big.h5
+  noisecontact merge parts/*.h5 -o big.h5 --allow-partial --overwrite --quiet
+""")
 @click.argument("parts", metavar="PARTS...", nargs=-1, required=True, type=click.Path(dir_okay=True))
 @click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False),
               help="Merged results file (HDF5).")

@@ -56,7 +56,7 @@ def test_docs_mention_every_option(name):
     usage = [ln for ln in cli_md.splitlines() if f"noisecontact {name} " in ln]
     assert usage, f"docs/cli.md has no usage line for '{name}'"
     # a usage entry may continue on indented lines (collapse): take the block after its first line
-    block = cli_md[cli_md.index(usage[0]):].split("\nnoisecontact ", 1)[0]
+    block = cli_md[cli_md.index(usage[0]):].split("\nnoisecontact ", 1)[0].split("\n```", 1)[0]
     missing = [o[-1] for o in _options(cli.commands[name])
                if not any(re.search(r"(?<![\w-])" + re.escape(x) + r"(?![\w-])", block) for x in o)]
     assert not missing, f"docs/cli.md usage of '{name}' does not list {missing}"

@@ -39,6 +39,8 @@ _SHORT.maxlevel = 3
 def short_repr(value, limit: int = MAX_REPR) -> str:
     """repr(value) cut to about `limit` characters (never builds the repr of a huge value):
     every message that quotes a user's value goes through this."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 200:
+        return f"an integer of ~{int(value.bit_length() * 0.30103)} digits"
     text = _SHORT.repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 

@@ -31,6 +31,11 @@ from ..readers import check_keys, join, read_bool, read_choice, read_float, read
 from .models import MODELS, Calculus
 
 SCHEMES = ("heun", "euler")
+#: a step beyond 1000 s overflows the step arithmetic (dt = 1e300 did); the auto step is far below
+MAX_DT = 1e3
+#: the contact models' friction length (paper: 1.2e-8 s m): above ~1e300 the contact MFPT overflows,
+#: below 1e-15 its log-rate is beyond -1e8; the ends are run by tests/sweep/test_bad_inputs.py
+FRICTION_LENGTH_RANGE = (1e-15, 1.0)
 
 
 @dataclass(frozen=True)
@@ -78,7 +83,8 @@ def parse_langevin(raw, path: str = "langevin") -> LangevinOptions:
     if "scheme" in raw:
         kw["scheme"] = read_choice(raw["scheme"], join(path, "scheme"), SCHEMES)
     if "dt" in raw:
-        kw["dt"] = _auto_or_float(raw["dt"], join(path, "dt"), low=0, unit="s (or 'auto')")
+        kw["dt"] = _auto_or_float(raw["dt"], join(path, "dt"), low=0, high=MAX_DT, high_open=False,
+                                  unit="s (or 'auto')")
     if "max_bias" in raw:
         kw["max_bias"] = read_float(raw["max_bias"], join(path, "max_bias"), low=1e-4, high=0.1,
                                     low_open=False, high_open=False)
@@ -110,7 +116,8 @@ def parse_langevin(raw, path: str = "langevin") -> LangevinOptions:
         kw["ci_level"] = read_float(raw["ci_level"], join(path, "ci_level"), low=0.5, high=1)
     if "friction_length" in raw:
         kw["friction_length"] = read_float(raw["friction_length"], join(path, "friction_length"),
-                                           low=0, unit="s m")
+                                           low=FRICTION_LENGTH_RANGE[0], high=FRICTION_LENGTH_RANGE[1],
+                                           low_open=False, high_open=False, unit="s m")
     if "interpretation" in raw:
         kw["interpretation"] = read_choice(raw["interpretation"], join(path, "interpretation"),
                                            tuple(c.value for c in Calculus))

@@ -28,6 +28,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import ConfigError
+from ..langevin.options import MAX_DT
 from ..readers import check_keys, join, noise_to_K, read_float, read_int, read_one_of, read_values
 from ..rows import TaskRows
 from .contact import MASS_RANGE, TAU_RANGE, parse_noise, read_range
@@ -61,14 +62,16 @@ def parse_rolling_langevin_options(raw, path: str = "rolling_langevin") -> Rolli
     dt = raw.get("dt", "auto")
     return RollingLangevinOptions(
         walkers=read_int(raw.get("walkers", d.walkers), join(path, "walkers"), low=16, high=1 << 20),
-        dt=None if dt == "auto" else read_float(dt, join(path, "dt"), low=0, unit="s (or 'auto')"),
+        dt=None if dt == "auto" else read_float(dt, join(path, "dt"), low=0, high=MAX_DT, high_open=False,
+                                                unit="s (or 'auto')"),
         dt_fraction=read_float(raw.get("dt_fraction", d.dt_fraction), join(path, "dt_fraction"),
                                low=0, high=0.5, high_open=False),
         target_rel_error=read_float(raw.get("target_rel_error", d.target_rel_error),
                                     join(path, "target_rel_error"), low=1e-4, high=1, low_open=False),
         max_steps=read_float(raw.get("max_steps", d.max_steps), join(path, "max_steps"), low=1e3, high=1e15,
                              low_open=False),
-        burn_in=read_float(raw.get("burn_in", d.burn_in), join(path, "burn_in"), low=0, low_open=False),
+        burn_in=read_float(raw.get("burn_in", d.burn_in), join(path, "burn_in"), low=0, high=1e6, low_open=False,
+                           high_open=False, unit="relaxation times"),
         chunk_steps=read_int(raw.get("chunk_steps", d.chunk_steps), join(path, "chunk_steps"),
                              low=10, high=10_000_000),
     )

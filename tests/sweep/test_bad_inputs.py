@@ -139,6 +139,11 @@ BAD_CONFIGS = [
     ("U_b", rolling_yaml(rolling={"U_b": 1.0}), ["rolling.U_b", "[1e-25, 0.001] J"]),
     ("inertia", rolling_yaml(rolling={"inertia_factor": 0.5}), ["rolling.inertia_factor", "[1, 10]"]),
     ("rolling-m", rolling_yaml(rolling={"m": 1e-30}), ["rolling.m", "[1e-21, 1000] kg"]),
+    ("dt-huge", config_yaml(method=["langevin"], langevin={"dt": 1e300}), ["langevin.dt", "1000] s (or 'auto')"]),
+    ("friction-huge", config_yaml(method=["mfpt_contact"], langevin={"friction_length": 1e300}),
+     ["langevin.friction_length", "[1e-15, 1] s m"]),
+    ("rolling-dt", rolling_yaml(rolling_langevin={"dt": 1e4}), ["rolling_langevin.dt", "1000]"]),
+    ("burn-in", rolling_yaml(rolling_langevin={"burn_in": 1e7}), ["rolling_langevin.burn_in", "[0, 1e+06]"]),
     ("long-string", config_yaml(method=Verbatim("x" * 100_000)), ["method", "..."]),
     ("long-key", config_yaml() + "y" * 1000 + ": 1\n", ["unknown key", "..."]),
     ("empty", "", ["the config is empty"]),
@@ -158,14 +163,15 @@ BAD_CONFIGS = [
 @pytest.mark.parametrize("name,text,needles", BAD_CONFIGS, ids=[c[0] for c in BAD_CONFIGS])
 def test_bad_config_one_line_exit_2(name, text, needles, tmp_path, capsys, monkeypatch):
     (tmp_path / "c.yaml").write_text(text, encoding="utf-8")
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: the shared test machine's load does not count
     line = one_line_error(cli_inproc(["sweep", "c.yaml", "-o", "out.h5"], tmp_path, capsys, monkeypatch))
-    elapsed = time.perf_counter() - t0
+    elapsed = time.process_time() - t0
     assert line.startswith("error: ")
     for needle in needles:
         assert needle in line, line
     assert len(line) < 400, len(line)  # no unbounded repr (the laughs gave a 312 MB line)
-    assert elapsed < 10, elapsed  # bounded time (one more laughs level was a MemoryError after 45 s)
+    assert elapsed < 10, elapsed  # bounded (one more laughs level was a MemoryError after 45 s; a first
+    # import of the Langevin modules takes a few CPU-s)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.yaml"]
 
 
@@ -242,6 +248,15 @@ def test_range_corners_give_finite_rates(geometry, contact, particle):
         for m in cfg.methods:
             lr = np.asarray(get_method(m).run(cfg, rows).columns["log_rate"])
             assert lr.shape == (12,) and np.all(np.isfinite(lr)), (m, lr)
+
+
+@pytest.mark.parametrize("friction_length", [1e-15, 1.0])
+def test_friction_length_ends_give_finite_rates(friction_length):
+    cfg = parse_config(config_yaml(load=[0.05, 0.95], noise={"barrier_over_kT": [_B[0], _B[1]]},
+                                   method=["mfpt_contact"], langevin={"friction_length": friction_length}))
+    with np.errstate(over="raise", divide="raise", invalid="raise"):
+        lr = np.asarray(get_method("mfpt_contact").run(cfg, cfg.grid()).columns["log_rate"])
+    assert np.all(np.isfinite(lr)), lr
 
 
 def test_langevin_limit_is_where_its_setup_still_works():

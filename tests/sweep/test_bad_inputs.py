@@ -240,7 +240,7 @@ for _geom, _key, _vals in (("sphere", "R", _R), ("flat", "punch_radius", _R), ("
 def test_range_corners_give_finite_rates(geometry, contact, particle):
     text = config_yaml(geometry, contact=contact, particle=particle, load=[0.05, 0.5, 0.95],
                        noise={"barrier_over_kT": [_B[0], 1.0, 40.0, _B[1]]},
-                       method=["kramers", "kramers_moderate", "mfpt", "mfpt_contact"])
+                       method=["kramers", "kramers_moderate", "kramers_turnover", "mfpt", "mfpt_contact"])
     cfg = parse_config(text)
     rows = cfg.grid()
     assert np.all(np.isfinite(rows.K)) and np.all(rows.K > 0)

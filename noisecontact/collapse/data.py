@@ -274,6 +274,8 @@ def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=N
         p = cell(r, i_load, lineno, names[0])
         k = cell(r, i_noise, lineno, names[1])
         rate = cell(r, i_rate, lineno, names[2])
+        if k <= 0:
+            raise InputError(f"{path}: line {lineno}: {names[1]} must be > 0 (got {k:g})")
         if not CSV_NOISE_RANGE[0] <= k <= CSV_NOISE_RANGE[1]:
             raise InputError(f"{path}: line {lineno}: {names[1]} = {k:g} is out of range; allowed "
                              f"[{CSV_NOISE_RANGE[0]:g}, {CSV_NOISE_RANGE[1]:g}] (so that K and 1/K are both finite)")

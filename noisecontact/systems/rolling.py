@@ -37,7 +37,9 @@ MAX_REDUCED_BIAS = 100.0
 # validated ranges (closed; docs/config.md, "Allowed ranges"); m and tau_L as for contacts
 WAVELENGTH_RANGE = (1e-10, 1.0)  # m: atomic corrugation .. a metre
 U_B_RANGE = (1e-25, 1e-3)  # J: far below kT_room (4e-21 J) .. macroscopic
-INERTIA_RANGE = (1.0, 10.0)  # mu = 1 + I / (m r^2): 1 sliding, 7/5 a solid sphere, 5/3 a shell
+#: mu = 1 + I / (m r^2) is 1 sliding, 7/5 a solid sphere, 5/3 a shell; below 1 it is a rescaling
+#: (tests/systems/test_sys_rolling.py uses 0.35), which the kernel integrates as well
+INERTIA_RANGE = (0.1, 10.0)
 
 
 @dataclass(frozen=True)

@@ -137,7 +137,7 @@ BAD_CONFIGS = [
     ("int-overflow", config_yaml(contact={"R": Verbatim("1" + "0" * 400)}), ["contact.R", "out of range"]),
     ("wavelength", rolling_yaml(rolling={"wavelength": 10.0}), ["rolling.wavelength", "[1e-10, 1] m"]),
     ("U_b", rolling_yaml(rolling={"U_b": 1.0}), ["rolling.U_b", "[1e-25, 0.001] J"]),
-    ("inertia", rolling_yaml(rolling={"inertia_factor": 0.5}), ["rolling.inertia_factor", "[1, 10]"]),
+    ("inertia", rolling_yaml(rolling={"inertia_factor": 0.05}), ["rolling.inertia_factor", "[0.1, 10]"]),
     ("rolling-m", rolling_yaml(rolling={"m": 1e-30}), ["rolling.m", "[1e-21, 1000] kg"]),
     ("dt-huge", config_yaml(method=["langevin"], langevin={"dt": 1e300}), ["langevin.dt", "1000] s (or 'auto')"]),
     ("friction-huge", config_yaml(method=["mfpt_contact"], langevin={"friction_length": 1e300}),

@@ -28,11 +28,18 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import ConfigError
+from ..langevin.options import MAX_DT
 from ..readers import check_keys, join, noise_to_K, read_float, read_int, read_one_of, read_values
 from ..rows import TaskRows
-from .contact import parse_noise
+from .contact import MASS_RANGE, TAU_RANGE, parse_noise, read_range
 
 MAX_REDUCED_BIAS = 100.0
+# validated ranges (closed; docs/config.md, "Allowed ranges"); m and tau_L as for contacts
+WAVELENGTH_RANGE = (1e-10, 1.0)  # m: atomic corrugation .. a metre
+U_B_RANGE = (1e-25, 1e-3)  # J: far below kT_room (4e-21 J) .. macroscopic
+#: mu = 1 + I / (m r^2) is 1 sliding, 7/5 a solid sphere, 5/3 a shell; below 1 it is a rescaling
+#: (tests/systems/test_sys_rolling.py uses 0.35), which the kernel integrates as well
+INERTIA_RANGE = (0.1, 10.0)
 
 
 @dataclass(frozen=True)
@@ -57,14 +64,16 @@ def parse_rolling_langevin_options(raw, path: str = "rolling_langevin") -> Rolli
     dt = raw.get("dt", "auto")
     return RollingLangevinOptions(
         walkers=read_int(raw.get("walkers", d.walkers), join(path, "walkers"), low=16, high=1 << 20),
-        dt=None if dt == "auto" else read_float(dt, join(path, "dt"), low=0, unit="s (or 'auto')"),
+        dt=None if dt == "auto" else read_float(dt, join(path, "dt"), low=0, high=MAX_DT, high_open=False,
+                                                unit="s (or 'auto')"),
         dt_fraction=read_float(raw.get("dt_fraction", d.dt_fraction), join(path, "dt_fraction"),
                                low=0, high=0.5, high_open=False),
         target_rel_error=read_float(raw.get("target_rel_error", d.target_rel_error),
                                     join(path, "target_rel_error"), low=1e-4, high=1, low_open=False),
         max_steps=read_float(raw.get("max_steps", d.max_steps), join(path, "max_steps"), low=1e3, high=1e15,
                              low_open=False),
-        burn_in=read_float(raw.get("burn_in", d.burn_in), join(path, "burn_in"), low=0, low_open=False),
+        burn_in=read_float(raw.get("burn_in", d.burn_in), join(path, "burn_in"), low=0, high=1e6, low_open=False,
+                           high_open=False, unit="relaxation times"),
         chunk_steps=read_int(raw.get("chunk_steps", d.chunk_steps), join(path, "chunk_steps"),
                              low=10, high=10_000_000),
     )
@@ -137,11 +146,11 @@ def parse_rolling(raw: Mapping, methods) -> RollingSetup:
         raise ConfigError("rolling", "required section is missing (wavelength, U_b, m, tau_L)")
     check_keys(r, "rolling", {"wavelength", "U_b", "m", "tau_L", "inertia_factor"},
                required=("wavelength", "U_b", "m", "tau_L"))
-    wavelength = read_float(r["wavelength"], "rolling.wavelength", low=0, unit="m")
-    U_b = read_float(r["U_b"], "rolling.U_b", low=0, unit="J")
-    m = read_float(r["m"], "rolling.m", low=0, unit="kg")
-    tau_L = read_float(r["tau_L"], "rolling.tau_L", low=0, unit="s")
-    mu = read_float(r.get("inertia_factor", 1.4), "rolling.inertia_factor", low=0)
+    wavelength = read_range(r["wavelength"], "rolling.wavelength", WAVELENGTH_RANGE, unit="m")
+    U_b = read_range(r["U_b"], "rolling.U_b", U_B_RANGE, unit="J")
+    m = read_range(r["m"], "rolling.m", MASS_RANGE, unit="kg")
+    tau_L = read_range(r["tau_L"], "rolling.tau_L", TAU_RANGE, unit="s")
+    mu = read_range(r.get("inertia_factor", 1.4), "rolling.inertia_factor", INERTIA_RANGE)
     Fc = math.pi * U_b / wavelength
     if not (math.isfinite(Fc) and Fc > 0):
         raise ConfigError("rolling", "U_b / wavelength gives no finite critical force")

@@ -78,7 +78,8 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
 
     Exit codes: 0 done, 2 bad input (one line naming the key and its allowed range; nothing
     written), 75 stopped by SIGTERM/SIGINT/SIGUSR1 after committing finished work (rerun with
-    --resume), 1 other failure.
+    --resume), 1 rows that failed at runtime (the file is written with status = error for
+    them, the rest complete) or another failure (committed work stays in the journal).
     """
     from .config import load_config
     from .sweep.run import check_output, plan, run_sweep

@@ -12,7 +12,7 @@ from ..rates.underdamped_mfpt import contact_underdamped_rates, underdamped_cpu_
 from .base import COMMON_COLUMNS, Method, MethodResult
 
 #: the relative accuracy the solver aims at; rows whose own estimate exceeds it are named
-#: in a warning (the weak-friction energy-diffusion layer, docs/rates.md)
+#: in a warning (docs/rates.md has the measured accuracy table)
 TARGET_REL_ERROR = 1e-3
 #: omega_b tau_L range over which the solver is validated (tests/unit/test_underdamped_mfpt.py)
 VALIDATED_DAMPING = (0.002, 100.0)
@@ -28,7 +28,7 @@ def _accuracy_warnings(columns) -> list[str]:
     out = []
     if np.any(columns["rate_error_estimate"] > TARGET_REL_ERROR):
         out.append(f"mfpt_underdamped: some rows have an estimated relative error above {TARGET_REL_ERROR:g} "
-                   "(weak friction: the energy-diffusion layer is not resolved to that accuracy yet); "
+                   "(measured accuracy table in docs/rates.md); "
                    "see the rate_error_estimate column")
     lo, hi = VALIDATED_DAMPING
     r = columns["damping_ratio"]

@@ -68,19 +68,42 @@ a kinetic (Milne) layer one mean free path thick at the absorbing point moves it
 by ~1.46 mean free paths (measured +1.45e-3 in ln T at omega_b tau_L = 0.01, sphere,
 P/Pc = 0.5, 5 kT, linear in omega_b tau_L; tests/unit/test_underdamped_mfpt.py).
 
-Accuracy (rate error estimate `rel_error`, checked against solves at 1.5x resolution in
+Energy grid (weak friction, omega_b tau_L >= WEAK_FRICTION).  At weak friction the density
+is nearly a function of the energy E = phi + w^2/2 and the rate is set by a thin layer at
+the separatrix E = E_b; a tensor (x, w) grid cuts that curved layer obliquely and smears it.
+There the cells are [x_i, x_i+1] x [E_j, E_j+1] x {w > 0, w < 0}, with x-faces at x1 and x2
+so that phi is monotone in every column (each cell's phase-space region is connected):
+
+* the x-flux of the Boltzmann density through a face over a band is int e^-E dE over the
+  band's part above phi(x_f): the same at every face where the band is full, so transport
+  along a band moves no mass across energy levels (no numerical diffusion across the
+  layer); the band's turning points (w = 0) take the difference of the face fluxes to the
+  other sheet, the punch wall reflects the face flux into it.  g at the faces: linear
+  upwind along the band (second order) where both upwind cells are full, the cell value
+  next to turning points and the absorbing face; at a turning segment the mean of the two
+  sheets' values (g is continuous at w = 0), extrapolated along the band to the segment's
+  flux centroid.
+* the Ornstein-Uhlenbeck flux across an energy level at fixed x is -gamma e^-E |w| dg/dE:
+  conductance gamma e^-E_j int sqrt(2 (E_j - phi)) dx over the column, over the spacing of
+  the cells' measure centroids; between the sheets across w = 0, gamma int e^-phi dx over
+  twice the cell's mean speed.  All symmetric: with g = 1 every cell balances exactly, the
+  discrete Boltzmann density is stationary to round-off (tested), mass is conserved and the
+  absorbing face is the only sink.  Cell measures int int e^-E / |w| dE dx are exact in E
+  (erfcx) and Gauss-Legendre in x with the square-root ends mapped out.
+* near the saddle (x1, E_b) the layer is a function of (E - E_b) / |x - x1| (its width
+  grows with the time along the orbit from the saddle, where the speed vanishes): the
+  level spacing grows geometrically from EGRID_FINE at E_b (ratio 1 + EGRID_GROWTH, capped
+  at EGRID_COARSE) and the x-cells are graded geometrically toward x1.  Measured: second
+  order in x (ratios 3.5-4 per halving), first order or slower in the growth (the
+  unresolved corner at the saddle), hence a first-order Richardson step in the growth.
+
+Accuracy (rate error estimate `rel_error`, checked against solves at 2x resolution in
 scripts/bench_underdamped.py; CPU seconds per point on one core at the default
-resolution):
-* omega_b tau_L <= ~1, 1-40 kT, sphere, flat punch, cone: estimate <= ~1e-4 (measured
-  errors a few 1e-6), 4-10 CPU s: the 1e-3 target is met.
-* omega_b tau_L ~ 10-100 (weak friction): the energy-diffusion layer along the barrier
-  orbit is a thin curved band in (x, w) that a tensor grid resolves slowly (at 20 kT,
-  omega_b tau_L = 100 the cells are ~0.3-0.5 kT of energy wide for a layer ~1 kT wide).
-  Measured: ~1e-3 at 5 kT (estimate 1.3e-2: the estimate is deliberately conservative
-  there), ~1e-2 at 20 kT and omega_b tau_L = 10, and ~5-10% at 20-40 kT and 100: the 1e-3
-  target is NOT met there.  Energy-adapted coordinates (cells bounded by energy levels,
-  along which the Hamiltonian flux of the Boltzmann density is exactly constant) are the
-  way forward; not done.
+resolution): see docs/rates.md for the measured table.
+* omega_b tau_L < WEAK_FRICTION, (x, w) grid, 1-40 kT, sphere, flat punch, cone: estimate
+  <= ~3e-4 at omega_b tau_L <= 1 (measured errors a few 1e-6), 4-10 CPU s.
+* omega_b tau_L >= WEAK_FRICTION, energy grid: estimates 2e-4 to 6e-3 (largest at 1 kT and
+  moderate friction; the measured errors are 3-10x smaller), 3-7 CPU s.
 """
 from __future__ import annotations
 
@@ -90,13 +113,17 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.special import ndtr
+from scipy.special import erfcx, ndtr
 
 from ..contact.base import reduced_curvature, reduced_energy, reduced_force
 
-WEAK_FRICTION = 3.0  # omega_b tau_L from which the fine solve is not extrapolated
+WEAK_FRICTION = 3.0  # omega_b tau_L from which the energy grid is used
 CORE_BARRIER = 16.0  # above this barrier (kT) the core solve is used
 CORE_DEPTH = 14.0  # kT below the barrier where g = 1 is imposed
+EGRID_FINE = 1e-4  # energy grid: finest level spacing at E_b (kT) and x-grading scale at x1
+EGRID_COARSE = 0.3  # energy grid: largest level spacing (kT)
+EGRID_NX = 120  # energy grid: x-cells at resolution 1
+EGRID_GROWTH = 0.08  # energy grid: geometric growth of the level spacing away from E_b
 SLIDE_DEPTH = 30.0  # kT below the barrier top where the grid may stop (deterministic slide beyond)
 X_MARGIN = 22.0  # kT above max(barrier, 0) where the x-domain ends (sphere, cone)
 W_MARGIN = 12.0  # kT of kinetic energy above the barrier energy at the grid's w edge
@@ -461,21 +488,411 @@ def _solve_grid(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
     return UnderdampedPoint(-log_rate, log_rate, G.nx, G.nw, "core")
 
 
+# ---------------------------------------------------------------------------------------
+# Weak friction: cells bounded by energy levels (see the module docstring, "Energy grid")
+# ---------------------------------------------------------------------------------------
+_GE_T, _GE_W = np.polynomial.legendre.leggauss(12)
+
+
+def _levels_between(phi, lo, hi, levels):
+    """x in [lo, hi] with phi(x) = level for each level (phi monotone on [lo, hi]; levels
+    inside [min, max] of phi there): vectorised bisection."""
+    levels = np.asarray(levels, dtype=float)
+    a = np.full(levels.shape, float(lo))
+    b = np.full(levels.shape, float(hi))
+    fa = phi(a) - levels
+    for _ in range(64):
+        m = 0.5 * (a + b)
+        fm = phi(m) - levels
+        left = (fm > 0) == (fa > 0)
+        a = np.where(left, m, a)
+        fa = np.where(left, fm, fa)
+        b = np.where(left, b, m)
+    return 0.5 * (a + b)
+
+
+def _sqrt_end_quad(f, xa, xb):
+    """int_xa^xb f(x) dx for f with square-root behaviour at either end (x = xa + (xb - xa)
+    (1 - cos t)/2 makes it smooth); xa, xb arrays (equal lengths), f vectorised."""
+    t = 0.5 * math.pi * (_GE_T + 1.0)
+    xa, xb = np.asarray(xa, dtype=float)[:, None], np.asarray(xb, dtype=float)[:, None]
+    x = xa + (xb - xa) * 0.5 * (1.0 - np.cos(t))
+    dx = (xb - xa) * 0.5 * np.sin(t) * 0.5 * math.pi
+    return np.sum(f(x) * dx * _GE_W, axis=1)
+
+
+class _EnergyGrid:
+    """Cells [x_i, x_i+1] x [E_j, E_j+1] x {w > 0, w < 0} of the phase space (x, w), E = phi(x)
+    + w^2/2 (kT units), with x-faces at the barrier top x1 and the well bottom x2 so that
+    phi is monotone in every x-cell (each cell's phase-space region is connected)."""
+
+    def __init__(self, c, x1, x2, b, x_wall, beta, eps, nx, growth=0.08):
+        fine, coarse = EGRID_FINE, EGRID_COARSE
+        self.sep_d0 = EGRID_FINE
+        # the domain and the potential exactly as the (x, w) grid
+        base = _Grid(c, x1, x2, b, x_wall, beta, eps, 8, 4)
+        self.phi, self.dphi, self.gamma = base.phi, base.dphi, base.gamma
+        self.x1, self.x2, self.b, self.wall = base.x1, base.x2, base.b, base.wall
+        self.x_lo, self.barrier = base.x_lo, base.barrier
+        top = self.barrier
+        self.E_hi = max(top, 0.0) + W_MARGIN
+        # x_hi: all orbits turn before it (phi(x_hi) = E_hi), or the punch wall
+        if self.wall:
+            self.x_hi = float(x_wall)
+        else:
+            hi = self.x2 + 0.05
+            while self.phi(hi) < self.E_hi + 1.0:
+                hi = self.x2 + 1.5 * (hi - self.x2)
+            self.x_hi = _solve_energy(self.phi, self.x2, hi, self.E_hi + 1.0)
+        # x-faces: segments [x_lo, x1], [x1, x2], [x2, x_hi], cells by the (x, w) grid's density
+        xs = np.linspace(self.x_lo, self.x_hi, 4001)
+        scale = 1.0 / (self.x_hi - self.x_lo) ** 2
+
+        def dens0(x):
+            return (self.dphi(x) ** 4 + base.d2phi(x) ** 2 + (25.0 * scale) ** 2) ** 0.25
+
+        # the separatrix layer spreads linearly in |x - x1| from the saddle (its width in E
+        # grows with the time along the orbit while the speed vanishes there), so g varies
+        # at fixed E like 1 / |x - x1|: cells graded geometrically toward x1
+        xs0 = np.linspace(self.x_lo, self.x_hi, 4001)
+        tot0 = float(np.sum(dens0(xs0)) * (xs0[1] - xs0[0]))
+        d0 = self.sep_d0 * (self.x2 - self.x1 if not self.wall else self.x_hi - self.x1)
+
+        def dens(x):  # about half of the cells in the geometric part
+            return dens0(x) + tot0 / (np.log1p(1.0 / self.sep_d0) * (np.abs(x - self.x1) + d0))
+
+        bounds = [self.x_lo, self.x1] + ([] if self.wall else [self.x2]) + [self.x_hi]
+        tot = float(np.sum(dens(xs)) * (xs[1] - xs[0]))
+        edges = [np.array([self.x_lo])]
+        for lo, hi in zip(bounds[:-1], bounds[1:]):
+            xx = np.linspace(lo, hi, 2001)
+            part = float(np.sum(dens(xx)) * (xx[1] - xx[0]))
+            n = max(4, int(round(nx * part / tot)))
+            edges.append(_graded_edges(lo, hi, dens, n)[1:])
+        self.xe = np.concatenate(edges)
+        self.i1 = int(np.argmin(np.abs(self.xe - self.x1)))  # face index of x1
+        self.nx = self.xe.size - 1
+        # E-levels: a face at the barrier energy; spacing fine + growth |E - E_b|, capped
+        phi_e = self.phi(self.xe)
+        xq = np.linspace(self.x_lo, self.x_hi, 20001)
+        self.E_lo = float(min(np.min(self.phi(xq)), np.min(phi_e))) - 1e-9
+        # geometric toward E_b (ratio 1 + growth) from EGRID_FINE, capped at EGRID_COARSE:
+        # near the saddle the separatrix layer is a function of (E - E_b) / |x - x1|
+
+        def step(E):
+            return min(coarse, fine + growth * abs(E - top))
+
+        up, E = [top], top
+        while E < self.E_hi:
+            E += step(E)
+            up.append(E)
+        up[-1] = max(up[-1], self.E_hi)
+        down, E = [], top
+        while E > self.E_lo:
+            E -= step(E)
+            down.append(E)
+        down[-1] = min(down[-1], self.E_lo)
+        self.Ee = np.array(down[::-1] + up)
+        self.ne = self.Ee.size - 1
+        self.jb = len(down)  # level index of E_b
+        self._geometry()
+
+    def _geometry(self):
+        nx, ne, xe, Ee, phi = self.nx, self.ne, self.xe, self.Ee, self.phi
+        pf = phi(xe)
+        # x-face fluxes of the Boltzmann density per band: int_{max(E_j, phi_f)}^{E_j+1} e^-E dE
+        lo = np.maximum(Ee[None, :-1], pf[:, None])
+        self.F = np.where(pf[:, None] < Ee[None, 1:], np.exp(-lo) - np.exp(-Ee[None, 1:]), 0.0)
+        if not self.wall:
+            self.F[-1] = 0.0  # nothing reaches x_hi (every orbit turns before it)
+        self.pi = np.zeros((nx, ne))
+        self.flow = np.zeros((nx, ne))  # int int e^-E dE dx over the cell (mean-speed numerator)
+        self.xm = np.zeros((nx, ne))  # int x over the cell's measure (centroid numerator)
+        self.em = np.zeros((nx, ne))  # int E over the cell's measure
+        self.xturn = np.full((nx, ne), np.nan)  # flux centroid of the cell's turning segment
+        self.W = np.zeros((nx, ne + 1))  # int sqrt(2 (E_j - phi)) dx over the column at level j
+        self.seg = np.zeros((nx, ne))  # int e^-phi dx over the cell's part of w = 0
+        self.xn = 0.5 * (xe[1:] + xe[:-1])
+        sq = math.sqrt(0.5 * math.pi)
+        for i in range(nx):
+            a, b_ = xe[i], xe[i + 1]
+            pa, pb = pf[i], pf[i + 1]
+            pmin, pmax = min(pa, pb), max(pa, pb)
+            inc = pb > pa
+            # x where phi crosses each level inside the column
+            inside = (Ee > pmin) & (Ee < pmax)
+            xc = np.full(Ee.shape, np.nan)
+            if np.any(inside):
+                xc[inside] = _levels_between(phi, a, b_, Ee[inside])
+            # support of level j in the column: phi < E_j
+            sa = np.where(Ee >= pmax, a, np.where(Ee <= pmin, np.nan, a if inc else xc))
+            sb = np.where(Ee >= pmax, b_, np.where(Ee <= pmin, np.nan, xc if inc else b_))
+            ok = np.isfinite(sa)
+            if np.any(ok):
+                Ej = Ee[ok]
+                self.W[i, ok] = _sqrt_end_quad(
+                    lambda x, E=Ej: np.sqrt(2.0 * np.maximum(E[:, None] - phi(x), 0.0)), sa[ok], sb[ok])
+            # cells: band j has support where phi < E_j+1, split where phi crosses E_j
+            # (the integrands' square-root kinks), all bands of the column at once
+            j = np.nonzero(Ee[1:] > pmin)[0]
+            if j.size == 0:
+                continue
+            E0, E1 = Ee[j], Ee[j + 1]
+            full = E1 >= pmax
+            xcut1 = np.where(full, np.nan, xc[j + 1])
+            xa = np.where(full | inc, a, xcut1)
+            xb = np.where(full | ~inc, b_, xcut1)
+            mid = np.where((E0 > pmin) & (E0 < pmax), xc[j], 0.5 * (xa + xb))
+            E0c, E1c = E0[:, None], E1[:, None]
+
+            def cell_pi(x):
+                p = phi(x)
+                e0 = np.exp(-np.maximum(E0c, p))
+                return sq * (e0 * erfcx(np.sqrt(np.maximum(E0c - p, 0.0)))
+                             - np.exp(-E1c) * erfcx(np.sqrt(np.maximum(E1c - p, 0.0))))
+
+            def cell_flow(x):
+                return np.exp(-np.maximum(E0c, phi(x))) - np.exp(-E1c)
+
+            def cell_e(x):
+                # int E e^-E / sqrt(2 (E - phi)) dE = phi * (pi integrand) + int (u e^-E / sqrt(2u)) du
+                p = phi(x)
+                ua, ub = np.maximum(E0c - p, 0.0), np.maximum(E1c - p, 0.0)
+                e0 = np.exp(-np.maximum(E0c, p))
+
+                def part(u, eu):  # int_u^inf sqrt(u'/2) e^-(phi + u') du' = e^-E (sqrt(u/2) + sq/2 erfcx(sqrt u))
+                    return eu * (np.sqrt(0.5 * u) + 0.5 * sq * erfcx(np.sqrt(u)))
+
+                return p * cell_pi(x) + part(ua, e0) - part(ub, np.exp(-E1c))
+
+            for s0, s1 in ((xa, mid), (mid, xb)):
+                self.em[i, j] += _sqrt_end_quad(cell_e, s0, s1)
+                self.pi[i, j] += _sqrt_end_quad(cell_pi, s0, s1)
+                self.xm[i, j] += _sqrt_end_quad(lambda x: x * cell_pi(x), s0, s1)
+                self.flow[i, j] += _sqrt_end_quad(cell_flow, s0, s1)
+            # the part of w = 0 in the cell: phi in [E0, E1]
+            ga, gb = np.maximum(pmin, E0), np.minimum(pmax, E1)
+            has = gb > ga
+            xs0 = np.where(ga <= pmin, a if inc else b_, xc[j])
+            xs1 = np.where(gb >= pmax, b_ if inc else a, xc[j + 1])
+            lo_, hi_ = np.minimum(xs0, xs1), np.maximum(xs0, xs1)
+            if np.any(has):
+                self.seg[i, j[has]] = _sqrt_end_quad(lambda x: np.exp(-phi(x)), lo_[has], hi_[has])
+                tw = _sqrt_end_quad(lambda x: np.abs(self.dphi(x)) * np.exp(-phi(x)), lo_[has], hi_[has])
+                tx = _sqrt_end_quad(lambda x: x * np.abs(self.dphi(x)) * np.exp(-phi(x)), lo_[has], hi_[has])
+                self.xturn[i, j[has]] = np.where(tw > 0, tx / np.where(tw > 0, tw, 1.0), 0.5 * (lo_[has] + hi_[has]))
+        self.exists = self.pi > 0
+        self.ebar = np.where(self.exists, self.em / np.where(self.exists, self.pi, 1.0), np.nan)
+        self.xbar = np.where(self.exists, self.xm / np.where(self.exists, self.pi, 1.0), np.nan)
+        self.wbar = np.where(self.exists, self.flow / np.where(self.exists, self.pi, 1.0), 0.0)
+        # global index: (i, j, sheet) -> k, sheets adjacent, existing cells only
+        idx = np.full((nx, ne, 2), -1)
+        ex = np.repeat(self.exists[:, :, None], 2, axis=2)
+        idx[ex] = np.arange(int(ex.sum()))
+        self.idx = idx
+        self.N = int(ex.sum())
+        # band node energies (Boltzmann-weighted mean E of the band, full cells)
+        e0, e1 = Ee[:-1], Ee[1:]
+        d = e1 - e0
+        self.En = e0 + 1.0 - d * np.exp(-d) / -np.expm1(-d)
+
+    def assemble(self):
+        nx, ne, F, idx = self.nx, self.ne, self.F, self.idx
+        R, C, V = [], [], []
+
+        def add(r, c, v):
+            m = (r >= 0) & (c >= 0) & (v != 0)
+            R.append(r[m])
+            C.append(c[m])
+            V.append(v[m])
+
+        jj = np.arange(ne)
+        o_r, o_c, o_v = [], [], []
+        # x-faces, first-order upwind along each band (g interpolated at fixed E: no
+        # numerical flux across energy levels)
+        xb = self.xbar
+        for f in range(nx + 1):
+            Ff = F[f]
+            for sh, up, up2, dn in ((0, f - 1, f - 2, f), (1, f, f + 1, f - 1)):
+                if not 0 <= up < nx or (f == nx and self.wall):
+                    continue
+                src = idx[up, :, sh]
+                wts = [(src, np.ones(ne))]
+                if 0 <= up2 < nx and 0 < f < nx:
+                    # linear upwind (second order) where both upwind cells of the band are
+                    # full and their face neighbour carries the same flux
+                    s2 = idx[up2, :, sh]
+                    far = up2 if sh == 0 else up2 + 1  # the upwind cells' outer faces
+                    mid = up if sh == 0 else up + 1
+                    ok = (s2 >= 0) & (src >= 0) & (Ff > 0)
+                    ok &= (F[far] == Ff) & (F[mid] == Ff)
+                    t = np.where(ok, (self.xe[f] - xb[up]) / np.where(ok, xb[up] - xb[up2], 1.0), 0.0)
+                    wts = [(src, 1.0 + t), (np.where(ok, s2, -1), -t)]
+                for col, wt in wts:
+                    add(src, col, -Ff * wt)
+                    if 0 <= dn < nx:
+                        add(idx[dn, :, sh], col, Ff * wt)
+            if f == nx and self.wall:
+                # specular reflection at the punch wall: the + flux re-enters the - sheet; g at
+                # the wall is mirror symmetric, so the face value is the sheets' mean
+                p, m = idx[nx - 1, :, 0], idx[nx - 1, :, 1]
+                for col in (p, m):
+                    add(p, col, -0.5 * Ff)
+                    add(m, col, 0.5 * Ff)
+            if f < nx:
+                src = idx[f, :, 1]
+                if f == 0:
+                    m = (src >= 0) & (Ff > 0)
+                    o_r.append(jj[m])
+                    o_c.append(src[m])
+                    o_v.append(Ff[m])
+        # turning points: T = F_i - F_i+1 leaves the + sheet (phi rising) or enters it
+        for i in range(nx):
+            T = F[i] - F[i + 1]
+            p, m = idx[i, :, 0], idx[i, :, 1]
+            # g is continuous at w = 0: the value at the turning curve is the mean of the
+            # mirror cells' values (second order; upwinding it is first order in dE)
+            # ... extrapolated along the band to the turning segment's flux centroid
+            # from the neighbour on the band's open side (i - 1 where phi rises)
+            nb = i - 1 if self.phi(self.xe[i + 1]) > self.phi(self.xe[i]) else i + 1
+            t = np.zeros(ne)
+            if 0 <= nb < nx:
+                okn = (idx[nb, :, 0] >= 0) & (idx[i, :, 0] >= 0) & np.isfinite(self.xturn[i]) & (T != 0)
+                xbi, xbn = self.xbar[i], self.xbar[nb]
+                t = np.where(okn, (np.nan_to_num(self.xturn[i]) - np.nan_to_num(xbi))
+                             / np.where(okn, xbi - xbn, 1.0), 0.0)
+            for sh in (p, m):
+                other = idx[nb, :, 0 if sh is p else 1] if 0 <= nb < nx else np.full(ne, -1)
+                for col, wt in ((sh, 0.5 * (1.0 + t)), (np.where(t != 0, other, -1), -0.5 * t)):
+                    add(p, col, -T * wt)
+                    add(m, col, T * wt)
+        # energy diffusion (the Ornstein-Uhlenbeck flux across energy levels): conductance
+        # gamma e^-E_j int sqrt(2 (E_j - phi)) dx / (E node spacing), symmetric
+        dEn = np.diff(self.ebar, axis=1)  # measure centroids of the cells (per column)
+        for j in range(1, ne):
+            ok_ = np.isfinite(dEn[:, j - 1])
+            cond = self.gamma * math.exp(-self.Ee[j]) * self.W[:, j] / np.where(ok_, dEn[:, j - 1], 1.0)
+            for s in (0, 1):
+                lo, hi = idx[:, j - 1, s], idx[:, j, s]
+                ok = (lo >= 0) & (hi >= 0)
+                lo, hi, cd = lo[ok], hi[ok], cond[ok]
+                add(lo, hi, cd)
+                add(lo, lo, -cd)
+                add(hi, hi, -cd)
+                add(hi, lo, cd)
+        # across w = 0 between the sheets: gamma int e^-phi dx / (2 mean |w|)
+        for i in range(nx):
+            p, m = idx[i, :, 0], idx[i, :, 1]
+            ok = (self.seg[i] > 0) & (p >= 0)
+            cd = self.gamma * self.seg[i][ok] / (2.0 * self.wbar[i][ok])
+            p, m = p[ok], m[ok]
+            add(p, m, cd)
+            add(p, p, -cd)
+            add(m, m, -cd)
+            add(m, p, cd)
+        N = self.N
+        K = sp.csr_matrix((np.concatenate(V), (np.concatenate(R), np.concatenate(C))), shape=(N, N))
+        out = sp.csr_matrix((np.concatenate(o_v), (np.concatenate(o_r), np.concatenate(o_c))), shape=(ne, N))
+        return K, out
+
+    def cell_pi(self):
+        p = np.zeros(self.N)
+        for s in (0, 1):
+            k = self.idx[:, :, s]
+            p[k[k >= 0]] = self.pi[k >= 0]
+        return p
+
+    def start_weights(self):
+        """x2 with Maxwell velocities: per band and sheet the Maxwell probability of the
+        band's speeds; in x the linear weights of the two column nodes around x2, each
+        column's velocities Maxwell at its node (normalised over its cells, so the weights
+        sum to one and interpolate T in x)."""
+        if self.wall:
+            # the punch wall: the wall column, Maxwell at the wall (T varies steeply with x
+            # there, phi' != 0, and an extrapolation from the column nodes converged slowly)
+            st, wx = [self.nx - 1], [1.0]
+        else:
+            k = int(np.searchsorted(self.xn, self.x2))
+            st = [k - 1, k]
+            wx = _lagrange(self.xn[st], self.x2)
+        s = np.zeros(self.N)
+        for i, wt in zip(st, wx):
+            pn = float(self.phi(self.x2 if self.wall else self.xn[i]))
+            wl = np.sqrt(2.0 * np.maximum(self.Ee - pn, 0.0))
+            pw = (ndtr(-wl[:-1]) - ndtr(-wl[1:])) * self.exists[i]
+            pw = pw / (2.0 * pw.sum())
+            for sh in (0, 1):
+                k = self.idx[i, :, sh]
+                ok = k >= 0
+                s[k[ok]] += wt * pw[ok]
+        return s
+
+
+def _solve_energy_grid(G: _EnergyGrid, want_qs: bool = True) -> UnderdampedPoint:
+    K, out = G.assemble()
+    pi = G.cell_pi()
+    S = sp.diags(1.0 / pi) @ K
+    tau = None
+    if G.x_lo > G.b:
+        w0 = -np.sqrt(2.0 * np.maximum(G.En - float(G.phi(G.x_lo)), 1e-12))
+        tau = _slide_times(G, w0)
+    if G.barrier <= CORE_BARRIER:
+        s = G.start_weights()
+        lu = spla.splu(S.tocsc())
+        g = lu.solve(-s / pi)
+        mass = float(pi @ g)
+        if tau is not None:
+            mass += float((out @ g) @ tau)
+        log_T = math.log(mass)
+        log_qs = math.nan
+        if want_qs:
+            op = spla.LinearOperator(S.shape, matvec=lu.solve, dtype=float)
+            mu = spla.eigs(op, k=1, which="LM", tol=1e-12, maxiter=5000, v0=np.ones(S.shape[0]),
+                           return_eigenvectors=False)
+            log_qs = math.log(-1.0 / float(mu[0].real))
+        return UnderdampedPoint(log_T, log_qs, G.nx, G.ne, "full")
+    core_c = np.zeros((G.nx, G.ne), bool)
+    core_c[G.i1:, :] = G.Ee[None, 1:] <= G.barrier - CORE_DEPTH
+    core = np.zeros(G.N, bool)
+    for sh in (0, 1):
+        k = G.idx[:, :, sh]
+        core[k[(k >= 0) & core_c]] = True
+    free = ~core
+    Sc = S.tocsc()
+    rhs = -np.asarray(Sc[free][:, core].sum(axis=1)).ravel()
+    lu = spla.splu(Sc[free][:, free].tocsc())
+    g = np.ones(G.N)
+    g[free] = lu.solve(rhs)
+    flux_j = out @ g
+    F = float(flux_j.sum())
+    Z = float(pi @ g)
+    if tau is not None:
+        Z += float(flux_j @ tau)
+    log_rate = math.log(F) - math.log(Z)
+    return UnderdampedPoint(-log_rate, log_rate, G.nx, G.ne, "core")
+
+
+def solve_point_energy(c, x1, x2, b, x_wall, beta, eps, nx=EGRID_NX, growth=EGRID_GROWTH,
+                       want_qs=True) -> UnderdampedPoint:
+    """One solve on the energy grid (a-time units); see the module docstring."""
+    return _solve_energy_grid(_EnergyGrid(c, x1, x2, b, x_wall, beta, eps, nx, growth), want_qs)
+
+
 def solve_point(c, x1, x2, b, x_wall, beta, eps, nx, nw, want_qs=True) -> UnderdampedPoint:
     """One solve of the discretised problem (a-time units); see the module docstring."""
     return _solve_grid(_Grid(c, x1, x2, b, x_wall, beta, eps, nx, nw), want_qs)
 
 
 def grid_sizes(damping_ratio: float, resolution: float = 1.0) -> tuple[int, int]:
-    """(nx, nw) of the fine solve: strong friction needs x cells (the thermal width at the
-    barrier, the kinetic layer at b), weak friction velocity cells (energy shells at high
-    speed); measured in scripts/bench_underdamped.py."""
+    """(nx, nw) of the fine (x, w) solve: strong friction needs x cells (the thermal width at
+    the barrier, the kinetic layer at b); at weak friction the energy grid's (nx, 0).
+    Measured in scripts/bench_underdamped.py."""
+    if damping_ratio >= WEAK_FRICTION:  # energy grid: (x-cells, 0); the levels follow EGRID_*
+        return round(EGRID_NX * resolution), 0
     if damping_ratio < 0.3:
         nx, nw = 960, 48
-    elif damping_ratio < WEAK_FRICTION:
-        nx, nw = 480, 112
     else:
-        nx, nw = 240, 192
+        nx, nw = 480, 112
     return 4 * round(nx * resolution / 4), 4 * round(nw * resolution / 4)
 
 
@@ -488,19 +905,20 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     ln(lambda tau0), rel_error and qs_rel_error (error estimates of the rates), and
     damping_ratio = omega_b tau_L.
 
-    Error estimate and extrapolation: besides the solve f at (nx, nw), solves hx at
-    (nx/2, nw), hw at (nx, nw/2) and j at (nx/2, nw/2).  The second-order Richardson
-    corrections (f - hx)/3 and (f - hw)/3 are added to the returned values (the directions
-    separately: a joint halving alone can hide the error by a coincidental cancellation of
-    the x and w errors, seen at weak friction).  For errors additive in the two directions,
-    j = hx + hw - f; the mismatch |j - (hx + hw - f)| measures what the extrapolation
-    leaves (higher-order and mixed terms, at the coarser level, so it overstates them at
-    the fine one) and is the estimate, floored at a tenth of the corrections' sum.
+    Error estimate and extrapolation, (x, w) grid (omega_b tau_L < WEAK_FRICTION): besides
+    the solve f at (nx, nw), solves hx at (nx/2, nw), hw at (nx, nw/2) and j at (nx/2, nw/2).
+    The second-order Richardson corrections (f - hx)/3 and (f - hw)/3 are added to the
+    returned values (the directions separately: a joint halving alone can hide the error by a
+    coincidental cancellation of the x and w errors).  For errors additive in the two
+    directions, j = hx + hw - f; the mismatch |j - (hx + hw - f)| measures what the
+    extrapolation leaves and is the estimate, floored at a tenth of the corrections' sum.
 
-    At weak friction (omega_b tau_L >= WEAK_FRICTION) the x-convergence was measured not
-    to be monotone on affordable grids (errors ~1e-3 that change sign with nx): there the
-    fine solve is returned unextrapolated and the estimate is the sum of the two halvings'
-    full changes (three times the second-order estimate of the fine solve's error).
+    Energy grid (omega_b tau_L >= WEAK_FRICTION): solves f at (EGRID_NX, EGRID_GROWTH),
+    e at twice the growth and c at half the x-cells and twice the growth.  Returned: the
+    first-order Richardson value 2 f - e; estimate |f - e| + |e - c|, i.e. the whole
+    first-order correction (a bound on f's own error when the convergence is at least first
+    order, as measured) plus the whole x-halving change (second order: three times the
+    error it estimates).
     """
     s = np.atleast_1d(np.asarray(s, dtype=float))
     beta, eps = (np.broadcast_to(np.asarray(v, dtype=float), s.shape) for v in (beta, eps))
@@ -509,22 +927,28 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     out["damping_ratio"] = np.sqrt(eps * a.k1)
     for k in np.ndindex(s.shape):
         c, x1, x2 = a.coeffs[k], float(a.x1[k]), float(a.x2[k])
-        nx, nw = grid_sizes(float(out["damping_ratio"][k]), resolution)
         shift = 0.5 * math.log(beta[k] * eps[k])  # t / tau0 = sqrt(beta eps) t_a
-        weak = out["damping_ratio"][k] >= WEAK_FRICTION
-        sizes = ((nx, nw), (nx // 2, nw), (nx, nw // 2)) + (() if weak else ((nx // 2, nw // 2),))
-        pts = [solve_point(c, x1, x2, absorb_at * x1, landscape.x_wall, beta[k], eps[k], n1, n2,
-                           quasi_stationary) for n1, n2 in sizes]
+        args = (c, x1, x2, absorb_at * x1, landscape.x_wall, beta[k], eps[k])
+        if out["damping_ratio"][k] >= WEAK_FRICTION:
+            # energy grid: first order in the level growth (the saddle corner), second in x
+            ex, _ = grid_sizes(float(out["damping_ratio"][k]), resolution)
+            gr = EGRID_GROWTH / resolution
+            pts = [solve_point_energy(*args, n1, g1, quasi_stationary)
+                   for n1, g1 in ((ex, gr), (ex, 2 * gr), (ex // 2, 2 * gr))]
+            for key, err, sign in (("log_mfpt", "rel_error", 1.0), ("log_rate_qs", "qs_rel_error", -1.0)):
+                fine, coarse_e, coarse_ex = (getattr(p, key) for p in pts)
+                out[key][k] = 2.0 * fine - coarse_e + sign * shift
+                left = abs(fine - coarse_e) + abs(coarse_e - coarse_ex)
+                out[err][k] = math.expm1(left) if math.isfinite(left) else math.nan
+            continue
+        nx, nw = grid_sizes(float(out["damping_ratio"][k]), resolution)
+        sizes = ((nx, nw), (nx // 2, nw), (nx, nw // 2), (nx // 2, nw // 2))
+        pts = [solve_point(*args, n1, n2, quasi_stationary) for n1, n2 in sizes]
         for key, err, sign in (("log_mfpt", "rel_error", 1.0), ("log_rate_qs", "qs_rel_error", -1.0)):
-            vals = [getattr(p, key) for p in pts]
-            fine, half_x, half_w = vals[:3]
-            if weak:
-                out[key][k] = fine + sign * shift
-                left = abs(fine - half_x) + abs(fine - half_w)
-            else:
-                cx, cw = (fine - half_x) / 3.0, (fine - half_w) / 3.0
-                out[key][k] = fine + cx + cw + sign * shift
-                left = max(abs(vals[3] - (half_x + half_w - fine)), 0.1 * (abs(cx) + abs(cw)))
+            fine, half_x, half_w, joint = (getattr(p, key) for p in pts)
+            cx, cw = (fine - half_x) / 3.0, (fine - half_w) / 3.0
+            out[key][k] = fine + cx + cw + sign * shift
+            left = max(abs(joint - (half_x + half_w - fine)), 0.1 * (abs(cx) + abs(cw)))
             out[err][k] = math.expm1(left) if math.isfinite(left) else math.nan
     return out
 
@@ -549,6 +973,7 @@ def contact_underdamped_rates(setup, rows, resolution: float = 1.0, quasi_statio
 
 def underdamped_cpu_seconds(damping_ratio) -> np.ndarray:
     """CPU seconds per grid row at resolution 1 (for `cost`): measured 4-10 s for
-    omega_b tau_L < 3 (four solves) and 3-6 s above (three), scripts/bench_underdamped.py."""
+    omega_b tau_L < 3 (four (x, w) solves) and 3-7 s above (three energy-grid solves),
+    scripts/bench_underdamped.py."""
     r = np.asarray(damping_ratio, dtype=float)
     return np.where(r < WEAK_FRICTION, 8.0, 6.0)

@@ -169,3 +169,71 @@ def test_agrees_with_brute_force_langevin(geo, r):
                                 resolution=0.5, quasi_stationary=False)
     exact = math.exp(-o["log_mfpt"][0]) / setup.time_scale
     assert abs(L["rate"] - exact) < 3 * L["rate_stderr"], (L["rate"], L["rate_stderr"], exact)
+
+
+# ---- the energy grid (weak friction, omega_b tau_L >= WEAK_FRICTION) ----
+
+def _egrid(geo, s, barrier, r, nx=24, growth=0.32):
+    ls, a, beta, eps = _problem(geo, s, barrier, r)
+    return U._EnergyGrid(a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps, nx, growth)
+
+
+@pytest.mark.parametrize("geo,s", [("sphere", 0.5), ("flat", 0.5), ("cone", 0.3)])
+@pytest.mark.parametrize("barrier,r", [(3.0, 10.0), (40.0, 100.0)])
+def test_energy_grid_boltzmann_density_is_stationary_to_roundoff(geo, s, barrier, r):
+    # cells bounded by energy levels: the Hamiltonian flux of the Boltzmann density along a
+    # band is the same at every x-face (int e^-E dE over the band), the turning and wall
+    # fluxes are the differences, and the energy and w = 0 conductances are symmetric, so
+    # g = 1 is stationary to round-off everywhere except the column at the absorbing face
+    G = _egrid(geo, s, barrier, r)
+    K, out = G.assemble()
+    one = np.ones(G.N)
+    resid = K @ one
+    scale = abs(K) @ one
+    k0 = G.idx[0]
+    inner = np.ones(G.N, bool)
+    inner[k0[k0 >= 0]] = False
+    assert np.max(np.abs(resid[inner]) / scale[inner]) < 1e-13
+    col = one @ K + np.ones(G.ne) @ out  # the only sink is the outflux through x = b
+    assert np.max(np.abs(col) / (one @ abs(K))) < 1e-13
+    assert np.all(G.cell_pi() > 0)
+    assert np.isclose(G.start_weights().sum(), 1.0, rtol=0, atol=1e-12)
+
+
+def _egrid_log_mfpt(geo, barrier, r, nx, growth):
+    ls, a, beta, eps = _problem(geo, 0.5, barrier, r)
+    return U.solve_point_energy(a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps, nx, growth,
+                                want_qs=False).log_mfpt
+
+
+def test_energy_grid_x_convergence_is_second_order():
+    # x-cells graded geometrically toward the saddle x1 (the separatrix layer spreads like
+    # |x - x1| from it): second order in x (measured ratio 3.5 here, 4.0 for the cone at 30)
+    vals = [_egrid_log_mfpt("sphere", 20.0, 100.0, nx, 0.16) for nx in (30, 60, 120)]
+    ratio = (vals[1] - vals[0]) / (vals[2] - vals[1])
+    assert 2.5 < ratio < 6.5, (vals, ratio)  # 4 for second order
+
+
+def test_energy_grid_error_estimate_covers_the_error_of_a_coarser_solve():
+    ls, a, beta, eps = _problem("sphere", 0.5, 20.0, 100.0)
+    lo = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False)
+    hi = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=1.0, quasi_stationary=False)
+    true = abs(math.expm1(lo["log_mfpt"][0] - hi["log_mfpt"][0]))
+    assert true <= lo["rel_error"][0] + hi["rel_error"][0], (true, lo["rel_error"][0], hi["rel_error"][0])
+    assert hi["rel_error"][0] < 2e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("geo", ["sphere", "flat"])
+def test_energy_grid_agrees_with_phase_space_grid_at_moderate_friction(geo):
+    # at omega_b tau_L = 3 both discretisations apply: the energy grid (the method's choice
+    # there) and the (x, w) grid at 1.5x its default resolution must agree within the sum of
+    # their error estimates
+    ls, a, beta, eps = _problem(geo, 0.5, 5.0, 3.0)
+    new = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)
+    args = (a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps)
+    fine = U.solve_point(*args, 360, 288, want_qs=False).log_mfpt
+    half = U.solve_point(*args, 180, 288, want_qs=False).log_mfpt
+    shift = 0.5 * math.log(beta * eps)
+    old_err = abs(fine - half)  # the (x, w) grid's x-halving change (its w error is smaller here)
+    assert abs(new["log_mfpt"][0] - (fine + shift)) < new["rel_error"][0] + old_err

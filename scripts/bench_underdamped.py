@@ -2,7 +2,10 @@
 over omega_b tau_L x barrier x geometry, beside brute-force BAOAB at the same accuracy.
 
 For each point: the solver at resolution 1 (its rate, its error estimate, CPU seconds) and,
-with --ref, a solve at --ref-res (default 1.5) whose difference is the measured error.
+with --ref, a solve at --ref-res (default 1.5; docs/rates.md's table used 2) whose
+difference is the measured error.  "grid" is (nx, nw) of the (x, w) grid below
+omega_b tau_L = 3 and (nx, 0) of the energy grid above (its levels: EGRID_* in
+rates/underdamped_mfpt.py).
 BAOAB (`langevin`, model underdamped, dt auto): a short run to --baoab-target relative
 standard error gives CPU seconds per trajectory-step and steps per trajectory; the CPU time
 for a 1e-3 relative error is then (steps per trajectory) x 1e6 trajectories x (seconds per

@@ -69,13 +69,15 @@ def test_reduces_to_moderate_friction_and_energy_diffusion():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("barrier,r", [(20.0, 1.0), (40.0, 1.0), (20.0, 10.0), (40.0, 10.0), (20.0, 30.0)])
+@pytest.mark.parametrize("barrier,r", [(20.0, 1.0), (40.0, 1.0), (20.0, 10.0), (40.0, 10.0), (20.0, 30.0),
+                                       (40.0, 100.0)])
 def test_turnover_matches_exact_solver(barrier, r):
     # MM is asymptotic in the barrier: its error is O(kT / Delta U) (finite-barrier
     # corrections to kappa and to the energy loss per orbit; measured 1.2% at 20 kT and
     # 0.6% at 40 kT where A = 1): tolerance 0.6 kT / Delta U, plus the exact solver's own
-    # error estimate, which at weak friction (r >= 3) is large and conservative.  At r = 10
-    # and 30, Delta = 5-30 and A(Delta) = 0.9-1.
+    # error estimate (energy grid at r >= 3: 1e-3 to 2e-3 here, measured errors 10x
+    # smaller).  At r = 10 and 30, Delta = 5-30 and A(Delta) = 0.9-1; at r = 100 and 40 kT
+    # MM is 1.0% off (3.1% at 20 kT: the O(kT/Delta U) term is larger at weak friction).
     beta, eps = _beta_eps(SPHERE, 0.5, barrier, r)
     mm = T.turnover_log_rate(SPHERE, np.array([0.5]), beta, eps)["log_rate"][0]
     ex = U.underdamped_log_rates(SPHERE, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)

@@ -558,8 +558,13 @@ class _EnergyGrid:
         tot0 = float(np.sum(dens0(xs0)) * (xs0[1] - xs0[0]))
         d0 = self.sep_d0 * (self.x2 - self.x1 if not self.wall else self.x_hi - self.x1)
 
-        def dens(x):  # about half of the cells in the geometric part
-            return dens0(x) + tot0 / (np.log1p(1.0 / self.sep_d0) * (np.abs(x - self.x1) + d0))
+        dw = 0.01 * (self.x_hi - self.x1)
+
+        def dens(x):  # about half of the cells in the geometric part at x1
+            d = dens0(x) + tot0 / (np.log1p(1.0 / self.sep_d0) * (np.abs(x - self.x1) + d0))
+            if self.wall:  # the start at the punch wall, where T varies steeply with x (phi' != 0)
+                d = d + 0.3 * tot0 / (np.log1p(100.0) * (self.x_hi - x + dw))
+            return d
 
         bounds = [self.x_lo, self.x1] + ([] if self.wall else [self.x2]) + [self.x_hi]
         tot = float(np.sum(dens(xs)) * (xs[1] - xs[0]))
@@ -804,20 +809,19 @@ class _EnergyGrid:
 
     def start_weights(self):
         """x2 with Maxwell velocities: per band and sheet the Maxwell probability of the
-        band's speeds; in x the linear weights of the two column nodes around x2, each
+        band's speeds; in x the linear weights of the two column nodes around x2 (the last
+        two at the punch wall), each
         column's velocities Maxwell at its node (normalised over its cells, so the weights
         sum to one and interpolate T in x)."""
-        if self.wall:
-            # the punch wall: the wall column, Maxwell at the wall (T varies steeply with x
-            # there, phi' != 0, and an extrapolation from the column nodes converged slowly)
-            st, wx = [self.nx - 1], [1.0]
+        if self.wall:  # the punch wall: extrapolated from the last two columns (graded there)
+            st = [self.nx - 2, self.nx - 1]
         else:
             k = int(np.searchsorted(self.xn, self.x2))
             st = [k - 1, k]
-            wx = _lagrange(self.xn[st], self.x2)
+        wx = _lagrange(self.xn[st], self.x2)
         s = np.zeros(self.N)
         for i, wt in zip(st, wx):
-            pn = float(self.phi(self.x2 if self.wall else self.xn[i]))
+            pn = float(self.phi(self.xn[i]))
             wl = np.sqrt(2.0 * np.maximum(self.Ee - pn, 0.0))
             pw = (ndtr(-wl[:-1]) - ndtr(-wl[1:])) * self.exists[i]
             pw = pw / (2.0 * pw.sum())
@@ -918,7 +922,7 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     first-order Richardson value 2 f - e; estimate |f - e| + |e - c|, i.e. the whole
     first-order correction (a bound on f's own error when the convergence is at least first
     order, as measured) plus the whole x-halving change (second order: three times the
-    error it estimates).
+    error it estimates; twice the change at the punch wall, where it is first order).
     """
     s = np.atleast_1d(np.asarray(s, dtype=float))
     beta, eps = (np.broadcast_to(np.asarray(v, dtype=float), s.shape) for v in (beta, eps))
@@ -938,7 +942,10 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
             for key, err, sign in (("log_mfpt", "rel_error", 1.0), ("log_rate_qs", "qs_rel_error", -1.0)):
                 fine, coarse_e, coarse_ex = (getattr(p, key) for p in pts)
                 out[key][k] = 2.0 * fine - coarse_e + sign * shift
-                left = abs(fine - coarse_e) + abs(coarse_e - coarse_ex)
+                # the punch's x-convergence is first order and erratic (measured halving changes
+                # -4e-4, -1.5e-3, -7e-4 at 5 kT): twice its halving change there
+                fx = 2.0 if math.isfinite(landscape.x_wall) else 1.0
+                left = abs(fine - coarse_e) + fx * abs(coarse_e - coarse_ex)
                 out[err][k] = math.expm1(left) if math.isfinite(left) else math.nan
             continue
         nx, nw = grid_sizes(float(out["damping_ratio"][k]), resolution)

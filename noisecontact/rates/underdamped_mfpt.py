@@ -946,6 +946,11 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
                 # -4e-4, -1.5e-3, -7e-4 at 5 kT): twice its halving change there
                 fx = 2.0 if math.isfinite(landscape.x_wall) else 1.0
                 left = abs(fine - coarse_e) + fx * abs(coarse_e - coarse_ex)
+                if out["damping_ratio"][k] < 10.0:
+                    # measured at omega_b tau_L = 3, 40 kT: the change to 2x resolution was 2.7x
+                    # this estimate (cause not found: moderate-friction x structure the x-halving
+                    # misses); tripled below omega_b tau_L = 10 until it is understood
+                    left *= 3.0
                 out[err][k] = math.expm1(left) if math.isfinite(left) else math.nan
             continue
         nx, nw = grid_sizes(float(out["damping_ratio"][k]), resolution)

@@ -102,8 +102,9 @@ scripts/bench_underdamped.py; CPU seconds per point on one core at the default
 resolution): see docs/rates.md for the measured table.
 * omega_b tau_L < WEAK_FRICTION, (x, w) grid, 1-40 kT, sphere, flat punch, cone: estimate
   <= ~3e-4 at omega_b tau_L <= 1 (measured errors a few 1e-6), 4-10 CPU s.
-* omega_b tau_L >= WEAK_FRICTION, energy grid: estimates 2e-4 to 6e-3 (largest at 1 kT and
-  moderate friction; the measured errors are 3-10x smaller), 3-7 CPU s.
+* omega_b tau_L >= WEAK_FRICTION, energy grid: measured errors 5e-6 to 1e-3 at 5-40 kT
+  (sphere, cone), 1.3e-3 to 2.8e-3 at 1 kT and for the punch at 5 kT; estimates 1e-4 to
+  1.3e-2, 5-13 CPU s (with the quasi-stationary eigenvalue at low barriers).
 """
 from __future__ import annotations
 

@@ -33,6 +33,14 @@ import numpy as np
 # (the rate modules and the Langevin setup also import these three from here)
 from .power_sum import reduced_curvature, reduced_energy, reduced_force
 
+#: below this reduced load every landscape quantity that rate formulas use (roots, barrier,
+#: curvatures, the exact MFPT) is taken at it: they tend to finite limits as P -> 0 with
+#: corrections of relative order (P/Pc)^(2/3) (the barrier top a1 ~ (P/Pc)^(2/3) a0
+#: shrinks into the absorbing point; measured: ln T moves by < 1e-14 from 1e-24 to 0),
+#: while s^2 underflows below ~1e-154 and a1 below ~1e-27 falls under the resolution of
+#: the quadrature nodes (docs/physics.md, "Units and dimensionless scales").
+SMALLEST_REDUCED_LOAD = 1e-24
+
 # 32-point Gauss-Legendre rule on [0, 1] for barrier integrals near Pc.
 _GL_T, _GL_W = np.polynomial.legendre.leggauss(32)
 _GL_T = 0.5 * (_GL_T + 1.0)
@@ -64,6 +72,58 @@ def _polyval(q: np.ndarray, x: np.ndarray) -> np.ndarray:
     for k in range(q.shape[-1]):
         acc = acc * x + q[..., k]
     return acc
+
+
+@dataclass(frozen=True)
+class LocalEnergy:
+    """u about the barrier top, cancellation-free near Pc (arrays over loads).
+
+    With e = x - x1 and u'(x1) = 0 exactly, the Taylor form
+
+        u(x1 + e) - u(x1) = a2 e^2 + a3 e^3 + a4 e^4 + a5 e^5 + cm e^4 / (x1^4 (x1 + e))
+
+    is an identity for the power sum (the last term is the exact remainder of cm / x after
+    its cubic Taylor polynomial).  a2 = -k1/2 comes from the cancellation-free curvature
+    and a3 = u'''(x1) / 6 has no cancellation near Pc, so near the merging roots
+    (e ~ x2 - x1 ~ (1 - P/Pc)^(1/2)) every term is of the barrier's order and keeps its
+    relative accuracy: energies relative to the barrier top or the well keep all their
+    digits where u(x) - u(x2) would lose them.  e itself is the quadrature variable, so no
+    node is rounded to the resolution of x (docs/physics.md, "Units and dimensionless scales").
+    """
+
+    x1: np.ndarray
+    gap: np.ndarray  # x2 - x1
+    a2: np.ndarray
+    a3: np.ndarray
+    a4: np.ndarray
+    a5: np.ndarray
+    cm: np.ndarray
+
+    def _cols(self, e):
+        e = np.asarray(e, dtype=float)
+        extra = e.ndim - np.ndim(self.x1)
+        return [np.reshape(v, np.shape(v) + (1,) * extra) for v in
+                (self.x1, self.a2, self.a3, self.a4, self.a5, self.cm)], e
+
+    def energy(self, e):
+        """u(x1 + e) - u(x1); e of the loads' shape plus trailing axes."""
+        (x1, a2, a3, a4, a5, cm), e = self._cols(e)
+        e2 = e * e
+        return e2 * (a2 + e * (a3 + e * (a4 + e * a5))) + cm * (e2 * e2) / (x1**4 * (x1 + e))
+
+    def force(self, e):
+        """u'(x1 + e)."""
+        (x1, a2, a3, a4, a5, cm), e = self._cols(e)
+        x = x1 + e
+        return (e * (2 * a2 + e * (3 * a3 + e * (4 * a4 + e * 5 * a5)))
+                + cm * e**3 * (4 * x1 + 3 * e) / (x1**4 * x * x))
+
+    def curvature(self, e):
+        """u''(x1 + e)."""
+        (x1, a2, a3, a4, a5, cm), e = self._cols(e)
+        x = x1 + e
+        return (2 * a2 + e * (6 * a3 + e * (12 * a4 + e * 20 * a5))
+                + cm * e * e * (12 * x1 * x1 + 16 * x1 * e + 6 * e * e) / (x1**4 * x**3))
 
 
 @dataclass(frozen=True)
@@ -137,7 +197,7 @@ class Landscape(ABC):
         curvatures are u''(x_i) = +-(x2 - x1) Q(x_i) / x_i^2.
         """
         shape = np.shape(s)
-        s = np.atleast_1d(np.asarray(s, dtype=float)).ravel()
+        s = np.maximum(np.atleast_1d(np.asarray(s, dtype=float)).ravel(), SMALLEST_REDUCED_LOAD)
         c = self.coefficients(s)
         eq = self.equilibria(s)
         du = self._direct_or_exact_barrier(s, c, eq)
@@ -155,6 +215,14 @@ class Landscape(ABC):
                 k2[near] = np.abs(d * _polyval(q, x2) / x2**2)
         r = lambda v: v.reshape(shape)  # noqa: E731
         return Analysis(c.reshape(shape + (5,)), r(eq.x1), r(eq.x2), r(eq.gap), r(np.maximum(du, 0.0)), r(k1), r(k2))
+
+    def local_energy(self, an: Analysis) -> LocalEnergy:
+        """The Taylor form of u about the barrier top (`LocalEnergy`) at the loads of `an`."""
+        c = an.coeffs
+        x1 = an.x1
+        c5, c3, cm = c[..., 0], c[..., 1], c[..., 4]
+        return LocalEnergy(x1, an.gap, -0.5 * an.k1, 10.0 * c5 * x1**2 + c3 - cm / x1**4,
+                           5.0 * c5 * x1, c5, cm)
 
     def _direct_or_exact_barrier(self, s, c, eq) -> np.ndarray:
         """Delta u by direct difference (geometries with a closed form override this)."""

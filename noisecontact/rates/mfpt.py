@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from ..contact.base import reduced_curvature, reduced_energy, reduced_force
+from ..contact.base import SMALLEST_REDUCED_LOAD, Analysis, reduced_curvature, reduced_energy, reduced_force
 
 NODES = 16  # Chebyshev-Lobatto nodes per panel
 PANELS = 16  # panels per graded segment
@@ -188,10 +188,27 @@ def _log_deep_slide(c, beta, b, y_deep):
 def contact_log_mfpt(landscape, s, beta, absorb_at: float) -> np.ndarray:
     """log(T / tau0) of the overdamped a-coordinate model; tau0 = gamma a2(0)^2 / U_b.
 
-    s: reduced loads, beta: U_b / kT_eff (arrays of one shape).
+    s: reduced loads, beta: U_b / kT_eff (arrays of one shape).  Loads whose barrier is
+    below NEAR_PC_BARRIER (close to Pc) are integrated in e = x - x1 with the
+    cancellation-free energies of `contact.base.LocalEnergy`; loads below
+    SMALLEST_REDUCED_LOAD are taken at it (see there).
     """
-    s = np.atleast_1d(np.asarray(s, dtype=float))
+    s = np.maximum(np.atleast_1d(np.asarray(s, dtype=float)), SMALLEST_REDUCED_LOAD)
     beta = np.broadcast_to(np.asarray(beta, dtype=float), s.shape).copy()
+    an = landscape.analyze(s)
+    near = an.barrier < NEAR_PC_BARRIER
+    if not np.any(near):
+        return _log_mfpt_direct(landscape, s, beta, absorb_at)
+    out = np.empty(s.shape)
+    if not np.all(near):
+        out[~near] = _log_mfpt_direct(landscape, s[~near], beta[~near], absorb_at)
+    sub = Analysis(*(v[near] for v in (an.coeffs, an.x1, an.x2, an.gap, an.barrier, an.k1, an.k2)))
+    out[near] = _log_mfpt_near_pc(landscape, s[near], sub, beta[near], absorb_at)
+    return out
+
+
+def _log_mfpt_direct(landscape, s, beta, absorb_at: float) -> np.ndarray:
+    """contact_log_mfpt in x itself, energies by direct differences (away from Pc)."""
     c = landscape.coefficients(s)
     eq = landscape.equilibria(s)
     x1, x2, gap = eq.x1, eq.x2, eq.gap
@@ -233,3 +250,97 @@ def contact_log_mfpt(landscape, s, beta, absorb_at: float) -> np.ndarray:
     return log_T
 
 
+
+
+#: below this barrier (units of U_b; 1 - P/Pc < ~0.04 for the sphere and the cone, < ~0.09
+#: for the punch) the MFPT is integrated in e = x - x1 with cancellation-free energies.
+#: Above it direct differences lose < 1e-13 of the exponent at 1000 kT.
+NEAR_PC_BARRIER = 0.01
+_DEEP_PANELS = 24
+_GL16_T, _GL16_W = np.polynomial.legendre.leggauss(16)
+
+
+def _near_levels(loc, beta, eb):
+    """e in [eb, 0] where -beta (u(x1 + e) - u1) equals each level (bisection), ascending."""
+    G_b = -beta * loc.energy(eb)
+    target = np.minimum(_LEVELS[None, :], G_b[:, None])
+    lo = np.repeat(eb[:, None], _LEVELS.size, axis=1)
+    hi = np.zeros_like(lo)
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        below = -beta[:, None] * loc.energy(mid) > target  # too far downhill: move toward e = 0
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+    e = 0.5 * (lo + hi)
+    e[:, 0] = 0.0
+    e = np.where(target >= G_b[:, None], eb[:, None], e)
+    return e[:, ::-1], G_b
+
+
+def _near_deep_slide(loc, c, beta, eb, e_deep):
+    """log int_{eb}^{e_deep} L de (the Laplace series of `_log_deep_slide`) in v = ln(-e):
+    near Pc 1/u' varies by up to (x1 / (x2 - x1))^2 ~ 1/(1 - P/Pc) over the slide."""
+    v_lo, v_hi = np.log(-e_deep), np.log(-eb)
+    edges = v_lo[:, None] + (v_hi - v_lo)[:, None] * np.linspace(0.0, 1.0, _DEEP_PANELS + 1)
+    half = 0.5 * (edges[:, 1:] - edges[:, :-1])
+    v = ((0.5 * (edges[:, 1:] + edges[:, :-1]))[:, :, None] + half[:, :, None] * _GL16_T).reshape(eb.size, -1)
+    w = (half[:, :, None] * _GL16_W).reshape(eb.size, -1)
+    e = -np.exp(v)
+    y = loc.x1[:, None] + e
+    cc = c[:, None, :]
+    d1 = loc.force(e)
+    d2 = loc.curvature(e)
+    d3 = _reduced_third(cc, y)
+    d4 = _reduced_fourth(cc, y)
+    bb = beta[:, None]
+    L = (1.0 / d1 - d2 / (bb * d1**3) + (3 * d2**2 - d1 * d3) / (bb**2 * d1**5)
+         - (15 * d2**3 - 10 * d1 * d2 * d3 + d1**2 * d4) / (bb**3 * d1**7))
+    return np.log(np.sum(L * (-e) * w, axis=1))
+
+
+def _log_mfpt_near_pc(landscape, s, an, beta, absorb_at: float) -> np.ndarray:
+    """contact_log_mfpt near Pc: the same panels and Laplace tail as `_log_mfpt_direct`,
+    in the variable e = x - x1 (exact at the nodes) with u - u2 = (u - u1) + Delta u from
+    `LocalEnergy` (docs/physics.md, "Units and dimensionless scales")."""
+    loc = landscape.local_energy(an)
+    c, x1, gap, du = an.coeffs, an.x1, an.gap, an.barrier
+    w1 = 1.0 / np.sqrt(beta * an.k1)
+    zero = np.zeros_like(x1)
+    if math.isfinite(landscape.x_wall):
+        w2 = 1.0 / (beta * landscape.wall_force(s))
+        eR = gap.copy()
+    else:
+        w2 = 1.0 / np.sqrt(beta * np.abs(an.k2))
+        eR = gap + np.maximum(8.0 * w2, 0.05)
+        for _ in range(200):
+            short = beta * (loc.energy(eR) + du) < 60.0
+            if not np.any(short):
+                break
+            eR = np.where(short, gap + 1.6 * (eR - gap), eR)
+    eb = (absorb_at - 1.0) * x1
+    emid = 0.5 * gap
+    h1 = np.minimum(w1, gap) / 3.0
+    h2 = np.minimum(w2, gap) / 3.0
+    past, G_b = _near_levels(loc, beta, eb)
+    segments = [
+        past,
+        graded_breaks(zero, emid, h1, toward_hi=False),
+        graded_breaks(emid, gap, h2, toward_hi=True),
+        graded_breaks(gap, eR, h2, toward_hi=False),
+    ]
+    bb = beta[:, None]
+    du_ = du[:, None]
+    log_beta = np.log(beta)[:, None]
+
+    def log_ps(e):
+        return -bb * (loc.energy(e) + du_)
+
+    def log_D(e):
+        return np.broadcast_to(-log_beta, e.shape)
+
+    log_T = log_mfpt(log_ps, log_D, segments, n_outer_segments=3)
+    deep = G_b > _DEEP
+    if np.any(deep):
+        sub = type(loc)(*(v[deep] for v in (loc.x1, loc.gap, loc.a2, loc.a3, loc.a4, loc.a5, loc.cm)))
+        log_T[deep] = np.logaddexp(log_T[deep], _near_deep_slide(sub, c[deep], beta[deep], eb[deep], past[deep, 0]))
+    return log_T

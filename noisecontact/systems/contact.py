@@ -59,7 +59,8 @@ class ContactSetup:
         s_rows = np.repeat(s, nn)
         P_rows = np.repeat(P, nn)
         v = np.tile(np.asarray(self.noise_values, dtype=float), nl)
-        K = noise_to_K(self.noise_kind, v, lambda: ls.barrier_height(P_rows), self.m, self.tau_L)
+        # the barrier at s itself: near Pc, P/Pc recomputed from P = s Pc moves 1 - s by an ulp
+        K = noise_to_K(self.noise_kind, v, lambda: ls.energy_scale * ls.reduced_barrier(s_rows), self.m, self.tau_L)
         return TaskRows(np.arange(s_rows.size), P_rows, s_rows, K)
 
     def describe(self) -> dict:
@@ -114,6 +115,13 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
         values = read_values(load_raw, "sweep.load.reduced", low=0, high=1)
     else:
         values = read_values(load_raw, "sweep.load.newton", low=Pc, high=0, unit="N (Pc..0)")
+        # the rates take P/Pc in floating point: a load within rounding of Pc or of 0 must
+        # not become P/Pc = 1 (no barrier) or 0 (no load) (docs/config.md)
+        for i, v in enumerate(values):
+            s = v / Pc
+            if not 0.0 < s < 1.0:
+                raise ConfigError(f"sweep.load.newton[{i}]", f"{v!r} N gives P/Pc = {s!r} in floating point; "
+                                  f"allowed loads give 0 < P/Pc < 1 (1 - P/Pc >= 1.1e-16), Pc = {Pc:.6g} N")
     noise_kind, noise_values = parse_noise(sweep["noise"])
     return ContactSetup(landscape, m, tau_L, absorb_at, load_kind, tuple(values.tolist()),
                         noise_kind, tuple(noise_values.tolist()))

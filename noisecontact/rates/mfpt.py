@@ -198,21 +198,22 @@ def contact_log_mfpt(landscape, s, beta, absorb_at: float) -> np.ndarray:
     an = landscape.analyze(s)
     near = an.barrier < NEAR_PC_BARRIER
     if not np.any(near):
-        return _log_mfpt_direct(landscape, s, beta, absorb_at)
+        return _log_mfpt_direct(landscape, s, beta, absorb_at, an.k1, an.k2)
     out = np.empty(s.shape)
     if not np.all(near):
-        out[~near] = _log_mfpt_direct(landscape, s[~near], beta[~near], absorb_at)
+        far = ~near
+        out[far] = _log_mfpt_direct(landscape, s[far], beta[far], absorb_at, an.k1[far], an.k2[far])
     sub = Analysis(*(v[near] for v in (an.coeffs, an.x1, an.x2, an.gap, an.barrier, an.k1, an.k2)))
     out[near] = _log_mfpt_near_pc(landscape, s[near], sub, beta[near], absorb_at)
     return out
 
 
-def _log_mfpt_direct(landscape, s, beta, absorb_at: float) -> np.ndarray:
-    """contact_log_mfpt in x itself, energies by direct differences (away from Pc)."""
+def _log_mfpt_direct(landscape, s, beta, absorb_at: float, k1, k2) -> np.ndarray:
+    """contact_log_mfpt in x itself, energies by direct differences (away from Pc);
+    k1, k2 from `Landscape.analyze`."""
     c = landscape.coefficients(s)
     eq = landscape.equilibria(s)
     x1, x2, gap = eq.x1, eq.x2, eq.gap
-    k1, k2 = landscape.reduced_curvatures(s)
     u2 = reduced_energy(c, x2)
     w1 = 1.0 / np.sqrt(beta * k1)
     if math.isfinite(landscape.x_wall):

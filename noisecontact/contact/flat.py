@@ -60,6 +60,17 @@ class FlatPunch(Landscape):
         # exact and cancellation-free; u''(x1) = -2 - 4 s^2 / x1^3 = -6 for every load
         return eq.gap**2 * (1.0 + 2.0 * eq.x1)
 
+    def wall_force(self, s):
+        # |u'(1)| = 2 (1 - s^2) = 2 (1 - x1)(1 + x1 + x1^2) (s^2 = x1^3): the factored form
+        # near Pc, where 1 - s^2 would lose its digits (docs/physics.md, "The flat punch")
+        s = np.asarray(s, dtype=float)
+        direct = super().wall_force(s)
+        near = s > 0.95
+        if not np.any(near):
+            return direct
+        eq = self.equilibria(s)
+        return np.where(near, 2.0 * eq.gap * (1.0 + eq.x1 + eq.x1 * eq.x1), direct)
+
     def paper_eq10_barrier(self, P):
         """Eq. (10) as printed, W a^2 [0.89 (P/Pc)^2 (1 - (Pc/P)^(2/3)) + 0.44 (1 - (P/Pc)^(4/3))],
         kept only to show its discrepancy with eq. (9) (docs/physics.md "The flat punch")."""

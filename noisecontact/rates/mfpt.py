@@ -251,11 +251,10 @@ def _log_mfpt_direct(landscape, s, beta, absorb_at: float, k1, k2) -> np.ndarray
     return log_T
 
 
-
-
 #: below this barrier (units of U_b; 1 - P/Pc < ~0.04 for the sphere and the cone, < ~0.09
 #: for the punch) the MFPT is integrated in e = x - x1 with cancellation-free energies.
-#: Above it direct differences lose < 1e-13 of the exponent at 1000 kT.
+#: The two paths agree to < 1e-11 in ln T from 0.5 to 1000 kT at P/Pc = 0.5-0.95
+#: (measured); the direct one is kept above it so that results there stay bit-identical.
 NEAR_PC_BARRIER = 0.01
 _DEEP_PANELS = 24
 _GL16_T, _GL16_W = np.polynomial.legendre.leggauss(16)

@@ -200,8 +200,9 @@ def _top_level_defs(tree: ast.Module):
 
 
 #: The stepper modules share one interface on purpose (diffrax style: one file per
-#: integrator, the same entry points in each), so their interface names may repeat.
-STEPPER_INTERFACE = {"run_batch", "step"}
+#: integrator, the same entry points in each: run_batch, its bounded form run_chunk, step),
+#: so their interface names may repeat.
+STEPPER_INTERFACE = {"run_batch", "run_chunk", "step"}
 
 
 def test_top_level_names_are_unique():

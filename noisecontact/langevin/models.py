@@ -103,6 +103,34 @@ BatchRunner = Callable[[np.ndarray, float, int, int, np.ndarray, np.ndarray], in
 
 
 @dataclass(frozen=True)
+class BatchKernel:
+    """A model's compiled batch kernel, whole or in bounded calls.
+
+    `kernel(state, dt, n_max, n, out_t, out_c)` runs a batch to the end (a BatchRunner);
+    `kernel.chunk(state, dt, n_max, n, out_t, out_c, lanes, budget)` runs at most
+    `budget` lane-steps of it, `lanes = new_lanes(L)` holding the walkers between
+    calls (the stepper's `run_chunk`: any sequence of calls gives the numbers of one
+    whole call bit for bit; the batch is done when `finished(lanes)`)."""
+
+    run: BatchRunner
+    chunk: Callable[..., int]
+    n_fields: int
+
+    def __call__(self, state, dt, n_max, n, out_t, out_c) -> int:
+        return self.run(state, dt, n_max, n, out_t, out_c)
+
+    def new_lanes(self, L: int) -> tuple:
+        """(fields, age, traj, ctl) of a batch not yet started (see `steppers.lanes`)."""
+        return (np.zeros((self.n_fields, L)), np.zeros(L, dtype=np.int64), np.full(L, -1, dtype=np.int64),
+                np.zeros(4, dtype=np.int64))
+
+    @staticmethod
+    def finished(lanes) -> bool:
+        ctl = lanes[3]
+        return bool(ctl[0]) and ctl[2] == 0
+
+
+@dataclass(frozen=True)
 class LangevinModel:
     name: str
     #: build(setup, opts, s, K) -> LangevinProblem for reduced load s and noise K
@@ -111,7 +139,7 @@ class LangevinModel:
     stepper: Stepper
     #: dt (model units) from the dimensionless step kdt
     dt_of_kdt: Callable[[LangevinProblem, float], float]
-    #: runner(problem, opts) -> BatchRunner (compiles the model's kernel on first call)
+    #: runner(problem, opts) -> BatchKernel (compiles the model's kernel on first call)
     runner: Callable[..., BatchRunner]
     #: AMS scores this model accepts; the first is what `ams.score: auto` picks
     ams_scores: tuple[str, ...]
@@ -256,38 +284,57 @@ def choose_dt(problem: LangevinProblem, opts) -> float:
 # brute-force kernels (imported on first use: a sweep compiles only what it runs)
 
 
-def _overdamped_runner(problem: LangevinProblem, opts) -> BatchRunner:
+def _overdamped_runner(problem: LangevinProblem, opts) -> BatchKernel:
     from .steppers import overdamped as od
 
     model = int(problem.model.coordinate)
-    kernel = od.KERNELS[(model, 1 if opts.scheme == "heun" else 0)]
+    key = (model, 1 if opts.scheme == "heun" else 0)
+    kernel, chunk_kernel = od.KERNELS[key], od.CHUNK_KERNELS[key]
     ito = problem.calculus.kernel_flag
     x_from = math.sqrt(2.0 * problem.q_barrier) if model else problem.q_barrier
     x_to = 1.0 if math.isfinite(problem.qw) else 100.0 * x_from
+    q_hi = {}
+
+    def guard(dt):
+        if dt not in q_hi:
+            q_hi[dt] = od.guard_threshold(problem.c, model, ito / problem.beta, dt, THETA, x_from, x_to)
+        return q_hi[dt]
 
     def run(state, dt, n_max, n, out_t, out_c):
-        q_hi = od.guard_threshold(problem.c, model, ito / problem.beta, dt, THETA, x_from, x_to)
         return kernel(state, problem.c, ito, problem.q0, problem.b, problem.qw, problem.beta,
-                      dt, n_max, n, opts.crossing_correction, THETA, q_hi, out_t, out_c)
-    return run
+                      dt, n_max, n, opts.crossing_correction, THETA, guard(dt), out_t, out_c)
+
+    def chunk(state, dt, n_max, n, out_t, out_c, lanes, budget):
+        return chunk_kernel(state, problem.c, ito, problem.q0, problem.b, problem.qw, problem.beta,
+                            dt, n_max, n, opts.crossing_correction, THETA, guard(dt), out_t, out_c,
+                            *lanes, int(budget))
+    return BatchKernel(run, chunk, od.N_FIELDS)
 
 
-def _underdamped_runner(problem: LangevinProblem, opts) -> BatchRunner:
+def _underdamped_runner(problem: LangevinProblem, opts) -> BatchKernel:
     from .steppers import underdamped as ud
 
     def run(state, dt, n_max, n, out_t, out_c):
         return ud.run_batch(state, problem.c, problem.q0, problem.b, problem.qw, problem.beta,
                             problem.eps, dt, n_max, n, THETA, out_t, out_c)
-    return run
+
+    def chunk(state, dt, n_max, n, out_t, out_c, lanes, budget):
+        return ud.run_chunk(state, problem.c, problem.q0, problem.b, problem.qw, problem.beta,
+                            problem.eps, dt, n_max, n, THETA, out_t, out_c, *lanes, int(budget))
+    return BatchKernel(run, chunk, ud.N_FIELDS)
 
 
-def _contact_runner(problem: LangevinProblem, opts) -> BatchRunner:
+def _contact_runner(problem: LangevinProblem, opts) -> BatchKernel:
     from .steppers import contact as ct
 
     def run(state, dt, n_max, n, out_t, out_c):
         return ct.run_batch(state, problem.c, problem.e, problem.q0, problem.b, problem.qw, problem.beta,
                             problem.eps, dt, n_max, n, THETA, out_t, out_c)
-    return run
+
+    def chunk(state, dt, n_max, n, out_t, out_c, lanes, budget):
+        return ct.run_chunk(state, problem.c, problem.e, problem.q0, problem.b, problem.qw, problem.beta,
+                            problem.eps, dt, n_max, n, THETA, out_t, out_c, *lanes, int(budget))
+    return BatchKernel(run, chunk, ct.N_FIELDS)
 
 
 # ----------------------------------------------------------------------------------

@@ -13,11 +13,10 @@ The setup (config parsing, grid, options) is systems/rolling.py.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
-from .. import streams
+from .. import rowstate, streams
 from ..rates.drift import log_drift_exact
 from ..rows import TaskRows
 from ..systems.rolling import RollingSetup
@@ -130,8 +129,6 @@ def rolling_scales(st: RollingSetup, s: float, kT: float):
 
 
 def run_rolling_langevin(config, rows) -> MethodResult:
-    from ..systems.rolling_kernel import advance, lane_states, maxwell
-
     st: RollingSetup = config.setup
     o = st.langevin
     cols = rolling_columns(st, rows)
@@ -142,64 +139,17 @@ def run_rolling_langevin(config, rows) -> MethodResult:
     warnings = []
     lam, tau = st.wavelength, st.tau_L
     log_v_exact = log_drift_exact(rows.load, rows.K, lam, st.U_b, st.m, tau)
+    ctrl = rowstate.current()
     for j in range(n):
-        t0 = time.perf_counter()
+        with ctrl.row("rolling_langevin", int(rows.index[j])) as rc:
+            mean, err, steps_meas, used, h, why = _rolling_row(rc, st, o, config.seed, rows, j, cols, log_v_exact[j])
         s = float(rows.reduced_load[j])
-        kT = float(cols["kT_eff"][j])
-        eps, T, omega, relax = rolling_scales(st, s, kT)
-        h = (o.dt / tau) if o.dt is not None else o.dt_fraction * min(st.inertia_factor, 1.0 / omega)
-        W = o.walkers
-        state = lane_states(W, int(rows.index[j]), config.seed, _TAG)
-        x = np.full(W, -math.acos(min(s, 1.0)) / (2 * math.pi))  # the well bottom
-        v = maxwell(state, W, math.sqrt(T / st.inertia_factor))  # Maxwell at kT_eff, mass mu m
-        budget = int(o.max_steps)
-        used = 0
-        n_burn = int(math.ceil(o.burn_in * relax / h))
-        burn = min(n_burn, budget // (4 * W))
-        advance(x, v, state, burn, h, st.inertia_factor, eps, s, T)
-        used += burn * W
-        x_start = x.copy()
-        steps_meas = 0
-        # first measurement span: the time to drift ~3 wavelengths at the overdamped
-        # velocity, at least a few relaxation times, then doubling
-        v_guess = math.exp(log_v_exact[j]) * tau / lam
-        span = int(min(max(3.0 / max(v_guess, 1e-300), 5 * relax) / h, (budget - used) // W))
-        span = max(span, 1)
-        why = "max_steps"
-        mean = err = 0.0
-        while True:
-            todo = span
-            while todo > 0:
-                k = min(todo, o.chunk_steps)
-                advance(x, v, state, k, h, st.inertia_factor, eps, s, T)
-                todo -= k
-            used += span * W
-            steps_meas += span
-            disp = x - x_start
-            t_meas = steps_meas * h
-            vel = disp / t_meas
-            mean = float(np.mean(vel))
-            err = float(np.std(vel, ddof=1) / math.sqrt(W))
-            if mean > 0 and err <= o.target_rel_error * mean:
-                why = "target_rel_error"
-                break
-            remaining = (budget - used) // W
-            if remaining <= 0:
-                break
-            # steps needed at the current error scaling as 1/sqrt(t), with margin
-            if mean > 0:
-                need = steps_meas * ((err / (o.target_rel_error * mean)) ** 2 * 1.2 - 1.0)
-                span = int(min(max(need, 0.25 * steps_meas, 1), 4 * steps_meas, remaining))
-            else:
-                span = int(min(steps_meas, remaining))
-            if span <= 0:
-                break
         out["velocity"][j] = mean * lam / tau
         out["velocity_stderr"][j] = err * lam / tau
         out["sim_time"][j] = steps_meas * h * tau
         out["n_steps"][j] = used
         out["dt"][j] = h * tau
-        out["wall_time"][j] = time.perf_counter() - t0
+        out["wall_time"][j] = rc.elapsed
         converged[j] = why == "target_rel_error"
         reason.append(why)
         if why != "target_rel_error":
@@ -216,6 +166,94 @@ def run_rolling_langevin(config, rows) -> MethodResult:
                  "converged": converged, "stop_reason": np.array(reason, dtype="S"),
                  "wall_time": out["wall_time"]})
     return MethodResult(cols, warnings=warnings)
+
+
+def _rolling_row(rc, st, o, seed, rows, j, cols, log_v_exact):
+    """One row of rolling_langevin: burn-in, then measurement spans until the target,
+    in kernel calls of at most `chunk_steps` steps.  After every call `rc.between` may
+    checkpoint the walkers (positions, velocities, generators, counters), print progress
+    or stop the row; a row resumed from its checkpoint continues the same chain (the
+    kernel recomputes its force from x, bit for bit), so it ends bit-identical.
+    Returns (mean, err, steps_meas, used, h, why) in the kernel's units."""
+    from ..systems.rolling_kernel import advance, lane_states, maxwell
+
+    s = float(rows.reduced_load[j])
+    kT = float(cols["kT_eff"][j])
+    eps, T, omega, relax = rolling_scales(st, s, kT)
+    h = (o.dt / st.tau_L) if o.dt is not None else o.dt_fraction * min(st.inertia_factor, 1.0 / omega)
+    W = o.walkers
+    budget = int(o.max_steps)
+    n_burn = int(math.ceil(o.burn_in * relax / h))
+    burn = min(n_burn, budget // (4 * W))
+    saved = rc.restore()
+    if saved is None:
+        state = lane_states(W, int(rows.index[j]), seed, _TAG)
+        x = np.full(W, -math.acos(min(s, 1.0)) / (2 * math.pi))  # the well bottom
+        v = maxwell(state, W, math.sqrt(T / st.inertia_factor))  # Maxwell at kT_eff, mass mu m
+        x_start = x
+        burn_left, used, steps_meas, span, todo = burn, 0, 0, 0, 0
+    else:
+        state, x, v, x_start = (saved[k].copy() for k in ("state", "x", "v", "x_start"))
+        burn_left, used, steps_meas, span, todo = (int(saved[k]) for k in ("burn_left", "used", "steps_meas",
+                                                                            "span", "todo"))
+    why = "max_steps"
+    mean = err = 0.0
+
+    def snap():
+        return dict(state=state, x=x, v=v, x_start=x_start, burn_left=burn_left, used=used,
+                    steps_meas=steps_meas, span=span, todo=todo)
+
+    def progress():
+        return (f"{steps_meas} measured steps of {W} walkers, rel. error {err / mean if mean > 0 else math.inf:.3g} "
+                f"(target {o.target_rel_error:g})")
+
+    if burn_left > 0 or (span == 0 and saved is None):
+        while burn_left > 0:
+            k = min(burn_left, o.chunk_steps)
+            advance(x, v, state, k, h, st.inertia_factor, eps, s, T)
+            burn_left -= k
+            if burn_left > 0:
+                rc.between(snap, progress)
+        used += burn * W
+        x_start = x.copy()
+        # first measurement span: the time to drift ~3 wavelengths at the overdamped
+        # velocity, at least a few relaxation times, then doubling
+        v_guess = math.exp(log_v_exact) * st.tau_L / st.wavelength
+        span = int(min(max(3.0 / max(v_guess, 1e-300), 5 * relax) / h, (budget - used) // W))
+        span = max(span, 1)
+        todo = span
+        rc.between(snap, progress)
+    while True:
+        while todo > 0:
+            k = min(todo, o.chunk_steps)
+            advance(x, v, state, k, h, st.inertia_factor, eps, s, T)
+            todo -= k
+            if todo > 0:
+                rc.between(snap, progress)
+        used += span * W
+        steps_meas += span
+        disp = x - x_start
+        t_meas = steps_meas * h
+        vel = disp / t_meas
+        mean = float(np.mean(vel))
+        err = float(np.std(vel, ddof=1) / math.sqrt(W))
+        if mean > 0 and err <= o.target_rel_error * mean:
+            why = "target_rel_error"
+            break
+        remaining = (budget - used) // W
+        if remaining <= 0:
+            break
+        # steps needed at the current error scaling as 1/sqrt(t), with margin
+        if mean > 0:
+            need = steps_meas * ((err / (o.target_rel_error * mean)) ** 2 * 1.2 - 1.0)
+            span = int(min(max(need, 0.25 * steps_meas, 1), 4 * steps_meas, remaining))
+        else:
+            span = int(min(steps_meas, remaining))
+        if span <= 0:
+            break
+        todo = span
+        rc.between(snap, progress)
+    return mean, err, steps_meas, used, h, why
 
 
 def rolling_langevin_cost(config, rows):

@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import rowstate
 from ..errors import InputError, Interrupted
 from ..methods import get_method
 from ..store import ResultsWriter, has_partial, journal_path, open_results_file, partial_path
 from .executors import make_pool
-from .progress import Progress
+from .progress import Progress, unit_costs
 from .shard import assignment_sha256, shard_rows
 from .tasks import WorkUnit, work_units
 
@@ -43,11 +44,13 @@ def _grid_of(config):
 
 
 def _run_unit(args):
-    """Worker side: compute one work unit.  Pure: (config, unit) -> result."""
-    config, unit = args
+    """Worker side: compute one work unit.  Pure: (config, unit[, row control]) -> result.
+    The `RowControl` lets long rows checkpoint, report and stop (noisecontact/rowstate.py)."""
+    config, unit, *control = args
     method = get_method(unit.method)
     rows = _grid_of(config).take(unit.index)
-    result = method.run(config, rows)
+    with rowstate.activate(control[0].for_unit(unit.method) if control else None):
+        result = method.run(config, rows)
     return unit, result
 
 
@@ -206,24 +209,27 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
         units: list[WorkUnit] = []
         for m in methods:
             units.extend(work_units(m, writer.todo(m.name), max_batch))
-        progress = Progress(len(units), quiet=quiet)
+        progress = Progress(unit_costs(lambda: plan(config, shard), units), quiet=quiet)
+        control = rowstate.RowControl(writer.journal_dir, config.sha256, quiet=quiet)
         if own_pool:
             pool = make_pool(workers if len(units) > 1 else 1)
         with guard:
             guard.check()
             if units:
                 mapper = getattr(pool, "imap_unordered", None) or pool.map
-                for unit, result in mapper(_run_unit, [(config, u) for u in units]):
+                for unit, result in mapper(_run_unit, [(config, u, control) for u in units]):
                     with guard.defer():
                         writer.commit(unit.method, unit.index, result)  # durable on return
                         committed += int(unit.index.size)
+                    control.discard(unit.method, unit.index)
                     guard.check()
-                    progress.update(1, unit.method)
+                    progress.update(unit, unit.method)
             progress.close()
             with guard.defer():
                 path = writer.finalize()
         for w in writer.warnings:
             warn_stream.write(f"warning: {w}\n")
+        progress.summary(int(writer.rows.size), len(methods), len(writer.warnings))
     except _Stop:
         pool = _terminate(pool, own_pool)
         raise Interrupted(f"{guard.name}: stopped after committing {committed} of {n_target} (method, row) results "

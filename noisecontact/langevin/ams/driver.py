@@ -6,22 +6,25 @@ numbers depend on (seed, row, options) only (except the `max_wall_s` stop).
 """
 from __future__ import annotations
 
+import json
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
 
-from ... import streams
+from ... import rowstate, streams
 from .. import rng
 from ..models import LangevinProblem, build_problem, choose_dt
-from .kernels import ams_run, flux_run
+from .kernels import FLUX_STATE, ams_run, flux_chunk
 from .options import AMSOptions
 from .params import AMSParams, build_params, choose_score, score_levels
 from .statistics import jackknife_se, pooled_log_p, pooled_log_T, reported_se
 
 AMS_ID = streams.AMS
+#: single-walker steps per second of the flux run (sizes its kernel calls to ~0.2 s;
+#: the speed `cost.STEPS_PER_CPU_S` of the AMS cost model)
+FLUX_STEPS_PER_S = 1.1e7
 #: initial record-buffer length per particle (grown x4, same stream, when it fills up)
 RECORDS_PER_PARTICLE = 1024
 
@@ -53,9 +56,14 @@ def prepare_ams_row(setup, lopts, aopts: AMSOptions, s: float, K: float) -> AMSR
     return AMSRow(problem, dt, zA, z1, params, step)
 
 
-def run_replica(row: AMSRow, aopts, max_steps: float, ss, N: int, nc: int) -> dict:
+def run_replica(row: AMSRow, aopts, max_steps: float, ss, N: int, nc: int, between=None,
+                budget: int = 1 << 62) -> dict | None:
     """One replica of N particles and nc flux cycles: flux run + AMS run, on the stream of
-    SeedSequence `ss`.  Returns a dict of raw counts (steps units)."""
+    SeedSequence `ss`.  Returns a dict of raw counts (steps units).
+
+    The flux run goes in kernel calls of at most `budget` steps (`flux_chunk`: the same
+    chain as one call); after each, `between()` may raise (a stop) or return True (the
+    row's wall-clock limit), which abandons the replica: None is returned."""
     fam, step, prm, q0, zA, z1 = row.fam, row.step, row.params, row.problem.q0, row.zA, row.z1
     cap = RECORDS_PER_PARTICLE
     while True:
@@ -63,7 +71,10 @@ def run_replica(row: AMSRow, aopts, max_steps: float, ss, N: int, nc: int) -> di
         ent_q = np.empty(nc)
         ent_v = np.empty(nc)
         fo = np.zeros(8)
-        flux_run(fam, step, prm, q0, zA, z1, nc, max_steps, st, ent_q, ent_v, fo)
+        fs = np.zeros(FLUX_STATE)
+        while not flux_chunk(fam, step, prm, q0, zA, z1, nc, max_steps, st, ent_q, ent_v, fo, fs, budget):
+            if between is not None and between():
+                return None
         n_ent = int(fo[6])
         if n_ent == 0:
             raise RuntimeError("ams: flux run found no interface entry within the step budget")
@@ -88,9 +99,21 @@ def run_replica(row: AMSRow, aopts, max_steps: float, ss, N: int, nc: int) -> di
                 ams_steps=ao[3], react_steps=ao[4], code=int(ao[5]), truncated=n_ent < nc)
 
 
-def run_ams_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: float, K: float) -> dict:
-    """Everything `method: ams` reports for one grid row (SI units)."""
-    wall0 = time.perf_counter()
+def run_ams_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: float, K: float,
+                control=None) -> dict:
+    """Everything `method: ams` reports for one grid row (SI units).
+
+    Between replicas (and between the bounded kernel calls of a flux run) the row's
+    `RowControl` (`control`, default `rowstate.current()`) may checkpoint it (the
+    finished replicas: replica r always draws from its own stream, so a resumed row
+    redoes only the replica in flight and ends bit-identical), print progress or stop
+    it; `max_wall_s` abandons the replica in flight (stop_reason = max_wall_s)."""
+    ctrl = control if control is not None else rowstate.current()
+    with ctrl.row("ams", row_index) as rc:
+        return _run_ams_row(rc, setup, lopts, aopts, seed, row_index, s, K)
+
+
+def _run_ams_row(rc, setup, lopts, aopts, seed, row_index, s, K) -> dict:
     rs = prepare_ams_row(setup, lopts, aopts, s, K)
     target = aopts.target_rel_error if aopts.target_rel_error is not None else lopts.target_rel_error
     budget = aopts.max_steps if aopts.max_steps is not None else lopts.max_steps
@@ -103,18 +126,34 @@ def run_ams_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: f
     goal = aopts.min_replicas
     stages = 0
     N, nc = replica_size(rs, aopts)
+    saved = rc.restore()
+    if saved is not None:
+        reps = json.loads(saved["reps"])
+        steps, goal, stages, stop = float(saved["steps"]), int(saved["goal"]), int(saved["stages"]), saved["stop"]
+    # the row at the last replica boundary (what a checkpoint holds)
+    snap = dict(reps=json.dumps(reps), steps=steps, goal=goal, stages=stages, stop=stop)
+    chunk = rc.chunk_budget(FLUX_STEPS_PER_S)
+
+    def between():
+        rc.between(lambda: snap, lambda: (f"{len(reps)} replicas of {goal}, "
+                                          f"{steps:.3g} steps, target rel. error {target:g}"))
+        return rc.elapsed >= lopts.max_wall_s
+
     while not stop:
-        while len(reps) < goal:
+        while len(reps) < goal and not stop:
             ss = np.random.SeedSequence([AMS_ID, int(row_index), len(reps), int(seed)])
-            rep = run_replica(rs, aopts, max(budget - steps, 1e3), ss, N=N, nc=nc)
+            rep = run_replica(rs, aopts, max(budget - steps, 1e3), ss, N=N, nc=nc, between=between, budget=chunk)
+            if rep is None:
+                stop = "max_wall_s"
+                break
             reps.append(rep)
             steps += rep["flux_steps"] + rep["ams_steps"]
             if rep["code"] == 2 or rep["truncated"] or steps >= budget:
                 stop = "max_steps"
-                break
-            if time.perf_counter() - wall0 >= lopts.max_wall_s:
+            elif rc.elapsed >= lopts.max_wall_s:
                 stop = "max_wall_s"
-                break
+            snap = dict(reps=json.dumps(reps), steps=steps, goal=goal, stages=stages, stop=stop)
+            between()
         if stop:
             break
         se = reported_se(reps, rs.dt, N)
@@ -130,6 +169,7 @@ def run_ams_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: f
         stages += 1
         need = len(reps) * (se / target) ** 2 * 1.1 if math.isfinite(se) else 4 * len(reps)
         goal = int(min(aopts.max_replicas, max(len(reps) + 2, math.ceil(need))))
+        snap = dict(reps=json.dumps(reps), steps=steps, goal=goal, stages=stages, stop=stop)
     ok = [r for r in reps if r["code"] == 0 and not r["truncated"]]
     if len(ok) >= 2:
         log_T = pooled_log_T(ok, rs.dt)
@@ -160,7 +200,7 @@ def run_ams_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: f
         n_levels=float(np.mean([r["levels"] for r in ok])) if ok else math.nan,
         n_steps=int(steps), dt=rs.dt * tu, k_dt=rs.dt * rs.problem.k_scale,
         z_region=rs.zA, z_interface=rs.z1, bias_bound=lopts.max_bias,
-        stop_reason=stop, wall_time=time.perf_counter() - wall0,
+        stop_reason=stop, wall_time=rc.elapsed,
         log_rate_ci_low=log_rate - z * se if se == se else math.nan,
         log_rate_ci_high=log_rate + z * se if se == se else math.nan,
     )

@@ -101,28 +101,54 @@ def one_step(fam, step, q, v, st, p):
     return xx, pp, xx <= b
 
 
+#: length of the `fs` array of `flux_chunk` (the flux walker between calls)
+FLUX_STATE = 16
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def flux_run(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, out):
-    """Sample Sigma entries.  out: [n_fail, fail_steps, n_success, t0_steps, n_t0, steps,
-    n_entries, success_steps] (floats).  Stops after n_cycles entries or max_steps."""
+def flux_chunk(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, out, fs, budget):
+    """`flux_run` in bounded calls: at most `budget` steps per call; the walker and the
+    counters live in `fs` (float64, FLUX_STATE; zeros = not started) between calls, so
+    any sequence of calls samples the chain of one `flux_run` call bit for bit.  `out`
+    holds the counts so far after every call.  Returns True once finished."""
     b = p.b
     den = q0 - b
     vth = p.vth
-    q = q0
-    v = vth * normal(st, 0) if fam >= 1 else 0.0
-    in_a = True
-    phase = 0
-    t = 0
-    cyc0 = 0
-    steps = 0
-    n_ent = 0
-    n_fail = 0
-    fail_steps = 0
-    n_succ = 0
-    succ_steps = 0
-    t0_steps = 0
-    n_t0 = 0
+    if fs[15] == 0.0:
+        q = q0
+        v = vth * normal(st, 0) if fam >= 1 else 0.0
+        in_a = True
+        phase = 0
+        t = 0
+        cyc0 = 0
+        steps = 0
+        n_ent = 0
+        n_fail = 0
+        fail_steps = 0
+        n_succ = 0
+        succ_steps = 0
+        t0_steps = 0
+        n_t0 = 0
+    else:  # counters are integers below 2^53: exact in float64
+        q = fs[0]
+        v = fs[1]
+        in_a = fs[2] != 0.0
+        phase = np.int64(fs[3])
+        t = np.int64(fs[4])
+        cyc0 = np.int64(fs[5])
+        steps = np.int64(fs[6])
+        n_ent = np.int64(fs[7])
+        n_fail = np.int64(fs[8])
+        fail_steps = np.int64(fs[9])
+        n_succ = np.int64(fs[10])
+        succ_steps = np.int64(fs[11])
+        t0_steps = np.int64(fs[12])
+        n_t0 = np.int64(fs[13])
+    k = 0
     while n_ent < n_cycles and steps < max_steps:
+        if k >= budget:
+            break
+        k += 1
         q, v, hit = one_step(fam, step, q, v, st, p)
         steps += 1
         t += 1
@@ -152,6 +178,21 @@ def flux_run(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, ou
             ent_v[n_ent] = v
             n_ent += 1
             in_a = False
+    fs[0] = q
+    fs[1] = v
+    fs[2] = 1.0 if in_a else 0.0
+    fs[3] = phase
+    fs[4] = t
+    fs[5] = cyc0
+    fs[6] = steps
+    fs[7] = n_ent
+    fs[8] = n_fail
+    fs[9] = fail_steps
+    fs[10] = n_succ
+    fs[11] = succ_steps
+    fs[12] = t0_steps
+    fs[13] = n_t0
+    fs[15] = 1.0
     out[0] = n_fail
     out[1] = fail_steps
     out[2] = n_succ
@@ -160,6 +201,16 @@ def flux_run(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, ou
     out[5] = steps
     out[6] = n_ent
     out[7] = succ_steps
+    return not (n_ent < n_cycles and steps < max_steps)
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def flux_run(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, out):
+    """Sample Sigma entries.  out: [n_fail, fail_steps, n_success, t0_steps, n_t0, steps,
+    n_entries, success_steps] (floats).  Stops after n_cycles entries or max_steps.
+    One `flux_chunk` call with an unbounded budget."""
+    fs = np.zeros(FLUX_STATE)
+    flux_chunk(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, out, fs, np.int64(1) << np.int64(62))
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)

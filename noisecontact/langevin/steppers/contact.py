@@ -37,7 +37,7 @@ import numpy as np
 from ...contact import power_sum
 from ..rng import normal_finish, normal, took_slow_path, ziggurat_fast
 from . import FASTMATH
-from .lanes import IDLE_AGE, compact_lanes, refill_lane
+from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
@@ -96,8 +96,11 @@ def step(x, p, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens):
-    """n_traj trajectories to absorption (x <= b) or censoring; returns trajectory-steps.
+def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens,
+              fields, age_s, traj_s, ctl, budget):
+    """`run_batch` in bounded pieces (the contract of `overdamped.run_chunk`: at most
+    `budget` swept lane-steps per call, the walkers kept in fields (5, L) = x, p, f, k,
+    mu, age_s, traj_s and ctl between calls; the chain is that of one call bit for bit).
 
     Lane-blocked like `underdamped.run_batch`: one branch-free pass over the lanes (fast
     ziggurat normal, one step, a flag for slow-path normals, absorption and censoring),
@@ -109,12 +112,8 @@ def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
     x0c = max(x0, xmin)
     f0, k0 = _du(x0c, c)
     mu0 = effective_mass(x0c, e, eps)
-    fields = np.empty((5, L))  # per-lane values that move with a lane (compact_lanes)
-    x, p, fa, ka, ma = fields[0], fields[1], fields[2], fields[3], fields[4]
-    x[:] = x0
-    fa[:] = f0
-    ka[:] = k0
-    ma[:] = mu0
+    flds = np.empty((5, L))  # per-lane values that move with a lane (compact_lanes)
+    x, p, fa, ka, ma = flds[0], flds[1], flds[2], flds[3], flds[4]
     xo = np.empty(L)
     po = np.empty(L)
     age = np.zeros(L, dtype=np.int64)
@@ -123,18 +122,33 @@ def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
     flag = np.zeros(L, dtype=np.uint8)
     never = IDLE_AGE
     p_th = math.sqrt(mu0 / (beta * x0))  # Maxwell at the local temperature 1/(beta x0)
-    started = 0
-    for l in range(L):
-        p[l] = p_th * normal(state, l)
-        if started < n_traj:
-            traj[l] = started
-            started += 1
-        else:
-            age[l] = -never
-    active = started
-    Le = L
+    if ctl[0] == 0:
+        x[:] = x0
+        fa[:] = f0
+        ka[:] = k0
+        ma[:] = mu0
+        started = 0
+        for l in range(L):
+            p[l] = p_th * normal(state, l)
+            if started < n_traj:
+                traj[l] = started
+                started += 1
+            else:
+                age[l] = -never
+        active = started
+        Le = L
+    else:
+        started, active, Le = ctl[1], ctl[2], ctl[3]
+        for l in range(L):
+            for w in range(5):
+                flds[w, l] = fields[w, l]
+            age[l] = age_s[l]
+            traj[l] = traj_s[l]
     steps = 0
+    work = 0
     while active > 0:
+        if work >= budget:
+            break
         nflag = 0
         for l in range(Le):
             r, z, slow = ziggurat_fast(state, l)
@@ -156,6 +170,7 @@ def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
             x[l] = xx
             p[l] = pp
         steps += active
+        work += Le
         if nflag == 0:
             continue
         for l in range(Le):
@@ -188,5 +203,27 @@ def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
                 started, idled = refill_lane(l, traj, age, started, n_traj)
                 active -= idled
         if active > 0 and active * 2 <= Le and Le > 8:
-            Le = compact_lanes(state, traj, age, fields, Le)
+            Le = compact_lanes(state, traj, age, flds, Le)
+    for l in range(L):
+        for w in range(5):
+            fields[w, l] = flds[w, l]
+        age_s[l] = age[l]
+        traj_s[l] = traj[l]
+    ctl[0] = 1
+    ctl[1] = started
+    ctl[2] = active
+    ctl[3] = Le
     return steps
+
+
+#: rows of `fields` a chunked contact batch keeps per lane (x, p, f, k, mu)
+N_FIELDS = 5
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def run_batch(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens):
+    """n_traj trajectories to absorption (x <= b) or censoring; returns trajectory-steps
+    (one `run_chunk` call with an unbounded budget)."""
+    fields, age, traj, ctl = new_lane_state(N_FIELDS, state.shape[1])
+    return run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens,
+                     fields, age, traj, ctl, UNBOUNDED)

@@ -6,6 +6,17 @@ import numpy as np
 
 #: minus the age of an idle lane: it never reaches n_max
 IDLE_AGE = np.int64(1) << np.int64(62)
+#: the budget of a kernel call that should run its batch to the end
+UNBOUNDED = np.int64(1) << np.int64(62)
+
+
+@nb.njit(cache=True)
+def new_lane_state(n_fields, L):
+    """The between-calls state of a chunked batch on L lanes: (fields (n_fields, L)
+    float64, age (L,) int64, traj (L,) int64, ctl (4,) int64), all zero = not started.
+    ctl = (initialised, trajectories started, active lanes, swept width)."""
+    return (np.zeros((n_fields, L)), np.zeros(L, dtype=np.int64), np.full(L, -1, dtype=np.int64),
+            np.zeros(4, dtype=np.int64))
 
 
 @nb.njit(inline="always")

@@ -47,7 +47,7 @@ from ...contact import power_sum
 from ...contact.power_sum import reduced_curvature
 from ..rng import normal_finish, next_double, ziggurat_fast
 from . import FASTMATH
-from .lanes import IDLE_AGE, compact_lanes, refill_lane
+from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane
 
 QMAX = 23.0  # bridge kill probabilities below e^-23 (1e-10) are not drawn
 
@@ -170,18 +170,17 @@ def _sweep(model, state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
-              q_hi, out_t, out_cens):
-    """Run n_traj trajectories to absorption or censoring; return trajectory-steps done.
-
-    model (0: x, 1: y) selects one of two vectorised sweeps (the branch is outside the
-    lane loop); scheme (0: Euler, 1: Heun) enters the sweep as arithmetic weights (one
-    cached kernel for all cases; Euler pays for an unused second drift evaluation) and
-    selects the exact guarded step in the rare pass.
-
-    state: (4, L) lane generators (advanced in place).  out_t[i] (time units of the
-    model) and out_cens[i] (1 if censored at n_max steps) for trajectory i.
-    """
+def run_chunk(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
+              q_hi, out_t, out_cens, fields, age_s, traj_s, ctl, budget):
+    """`run_batch` in bounded pieces: sweeps lanes until the batch is done or `budget`
+    lane-steps (swept lanes, idle ones included) have been spent, then returns the
+    trajectory-steps done in this call.  The walkers' state between calls lives in
+    `fields` ((1, L) float64), `age_s`, `traj_s` ((L,) int64) and `ctl` (int64:
+    initialised, started, active, swept width; zeros = a fresh batch), the generator in
+    `state`: calling again continues the same chain, so any sequence of budgets gives
+    the numbers of one `run_batch` call bit for bit.  The batch is finished when
+    ctl[2] (active lanes) is 0.  The hot loop works on local copies (the code LLVM
+    sees is that of a single call)."""
     L = state.shape[1]
     c5, c3, c2, c1, cm = c[0], c[1], c[2], c[3], c[4]
     ito_beta = ito / beta
@@ -189,26 +188,36 @@ def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
     w1, w2 = (1.0, 0.0) if scheme == 0 else (0.5, 0.5)
     sig = math.sqrt(2.0 * dt / beta)
     inv_ddt = beta / dt
-    fields = np.full((1, L), q0)  # per-lane values that move with a lane (compact_lanes)
-    q = fields[0]
+    never = IDLE_AGE
+    flds = np.full((1, L), q0)  # per-lane values that move with a lane (compact_lanes)
+    q = flds[0]
     qo = np.empty(L)
     age = np.zeros(L, dtype=np.int64)
     traj = np.full(L, -1, dtype=np.int64)
     raw = np.empty(L, dtype=np.uint64)
     flag = np.zeros(L, dtype=np.uint8)
-    started = 0
-    for l in range(L):
-        if started < n_traj:
-            traj[l] = started
-            started += 1
-    active = started
-    Le = L  # lanes [0, Le) are swept; compaction keeps the live ones in front
-    never = IDLE_AGE
-    for l in range(L):
-        if traj[l] < 0:
-            age[l] = -never
+    if ctl[0] == 0:
+        started = 0
+        for l in range(L):
+            if started < n_traj:
+                traj[l] = started
+                started += 1
+        active = started
+        Le = L  # lanes [0, Le) are swept; compaction keeps the live ones in front
+        for l in range(L):
+            if traj[l] < 0:
+                age[l] = -never
+    else:
+        started, active, Le = ctl[1], ctl[2], ctl[3]
+        for l in range(L):
+            q[l] = fields[0, l]
+            age[l] = age_s[l]
+            traj[l] = traj_s[l]
     steps = 0
+    work = 0
     while active > 0:
+        if work >= budget:
+            break
         # the vectorised sweep (RNG + step + flags); the model branch sits outside the lane loop
         if model == 0:
             nflag = _sweep(0, state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt,
@@ -217,6 +226,7 @@ def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
             nflag = _sweep(1, state, q, qo, raw, flag, age, Le, c5, c3, c2, c1, cm, ito_beta, qmin, dt,
                            sig, w1, w2, b, qw, inv_ddt, n_max, bridge, q_hi)
         steps += active
+        work += Le
         if nflag == 0:
             continue
         for l in range(Le):  # rare: exact Gaussian tails, absorption, refill
@@ -259,10 +269,40 @@ def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
                 active -= idled
         # compaction: when at most half the swept lanes live, move them to the front
         if active > 0 and active * 2 <= Le and Le > 8:
-            Le = compact_lanes(state, traj, age, fields, Le)
+            Le = compact_lanes(state, traj, age, flds, Le)
+    for l in range(L):
+        fields[0, l] = q[l]
+        age_s[l] = age[l]
+        traj_s[l] = traj[l]
+    ctl[0] = 1
+    ctl[1] = started
+    ctl[2] = active
+    ctl[3] = Le
     return steps
 
 
+#: rows of `fields` a chunked overdamped batch keeps per lane (the coordinate q)
+N_FIELDS = 1
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def run_batch(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
+              q_hi, out_t, out_cens):
+    """Run n_traj trajectories to absorption or censoring; return trajectory-steps done.
+
+    model (0: x, 1: y) selects one of two vectorised sweeps (the branch is outside the
+    lane loop); scheme (0: Euler, 1: Heun) enters the sweep as arithmetic weights (one
+    cached kernel for all cases; Euler pays for an unused second drift evaluation) and
+    selects the exact guarded step in the rare pass.
+
+    state: (4, L) lane generators (advanced in place).  out_t[i] (time units of the
+    model) and out_cens[i] (1 if censored at n_max steps) for trajectory i.  One
+    `run_chunk` call with an unbounded budget.
+    """
+    L = state.shape[1]
+    fields, age, traj, ctl = new_lane_state(N_FIELDS, L)
+    return run_chunk(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, bridge, theta,
+                     q_hi, out_t, out_cens, fields, age, traj, ctl, UNBOUNDED)
 
 
 def kernel(model: int, scheme: int):
@@ -274,3 +314,14 @@ def kernel(model: int, scheme: int):
 
 
 KERNELS = {(m, s): kernel(m, s) for m in (0, 1) for s in (0, 1)}
+
+
+def chunk_kernel(model: int, scheme: int):
+    """The chunked runner for one (model, scheme): `kernel`'s arguments, then (fields,
+    age, traj, ctl, budget) -> trajectory-steps of this call (see `run_chunk`)."""
+    def run(*args):
+        return run_chunk(model, scheme, *args)
+    return run
+
+
+CHUNK_KERNELS = {(m, s): chunk_kernel(m, s) for m in (0, 1) for s in (0, 1)}

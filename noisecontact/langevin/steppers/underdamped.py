@@ -32,7 +32,7 @@ import numpy as np
 from ...contact import power_sum
 from ..rng import normal_finish, normal, took_slow_path, ziggurat_fast
 from . import FASTMATH
-from .lanes import IDLE_AGE, compact_lanes, refill_lane
+from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
@@ -43,8 +43,11 @@ def _force(x, c5, c3, c2, c1, cm, xmin):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens):
-    """n_traj trajectories to absorption (x <= b) or censoring; returns trajectory-steps."""
+def run_chunk(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens,
+              fields, age_s, traj_s, ctl, budget):
+    """`run_batch` in bounded pieces (the contract of `overdamped.run_chunk`: at most
+    `budget` swept lane-steps per call, the walkers kept in fields (4, L) = x, v, f, k,
+    age_s, traj_s and ctl between calls; the chain is that of one call bit for bit)."""
     L = state.shape[1]
     c5, c3, c2, c1, cm = c[0], c[1], c[2], c[3], c[4]
     xmin = 0.5 * b
@@ -55,11 +58,8 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
     sv = math.sqrt(max(0.0, 1.0 - cfr * cfr) / (beta * eps))
     v_th = math.sqrt(1.0 / (beta * eps))
     f0, k0 = _force(x0, c5, c3, c2, c1, cm, xmin)
-    fields = np.empty((4, L))  # per-lane values that move with a lane (compact_lanes)
-    x, v, fa, ka = fields[0], fields[1], fields[2], fields[3]
-    x[:] = x0
-    fa[:] = f0
-    ka[:] = k0
+    flds = np.empty((4, L))  # per-lane values that move with a lane (compact_lanes)
+    x, v, fa, ka = flds[0], flds[1], flds[2], flds[3]
     xo = np.empty(L)
     vo = np.empty(L)
     age = np.zeros(L, dtype=np.int64)
@@ -67,18 +67,32 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
     raw = np.empty(L, dtype=np.uint64)
     flag = np.zeros(L, dtype=np.uint8)
     never = IDLE_AGE
-    started = 0
-    for l in range(L):
-        v[l] = v_th * normal(state, l)
-        if started < n_traj:
-            traj[l] = started
-            started += 1
-        else:
-            age[l] = -never
-    active = started
-    Le = L
+    if ctl[0] == 0:
+        x[:] = x0
+        fa[:] = f0
+        ka[:] = k0
+        started = 0
+        for l in range(L):
+            v[l] = v_th * normal(state, l)
+            if started < n_traj:
+                traj[l] = started
+                started += 1
+            else:
+                age[l] = -never
+        active = started
+        Le = L
+    else:
+        started, active, Le = ctl[1], ctl[2], ctl[3]
+        for l in range(L):
+            for w in range(4):
+                flds[w, l] = fields[w, l]
+            age[l] = age_s[l]
+            traj[l] = traj_s[l]
     steps = 0
+    work = 0
     while active > 0:
+        if work >= budget:
+            break
         nflag = 0
         for l in range(Le):
             r, z, slow = ziggurat_fast(state, l)
@@ -99,6 +113,7 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
             x[l] = xx
             v[l] = vv
         steps += active
+        work += Le
         if nflag == 0:
             continue
         for l in range(Le):
@@ -128,8 +143,30 @@ def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, o
                 started, idled = refill_lane(l, traj, age, started, n_traj)
                 active -= idled
         if active > 0 and active * 2 <= Le and Le > 8:
-            Le = compact_lanes(state, traj, age, fields, Le)
+            Le = compact_lanes(state, traj, age, flds, Le)
+    for l in range(L):
+        for w in range(4):
+            fields[w, l] = flds[w, l]
+        age_s[l] = age[l]
+        traj_s[l] = traj[l]
+    ctl[0] = 1
+    ctl[1] = started
+    ctl[2] = active
+    ctl[3] = Le
     return steps
+
+
+#: rows of `fields` a chunked underdamped batch keeps per lane (x, v, f, k)
+N_FIELDS = 4
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def run_batch(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens):
+    """n_traj trajectories to absorption (x <= b) or censoring; returns trajectory-steps
+    (one `run_chunk` call with an unbounded budget)."""
+    fields, age, traj, ctl = new_lane_state(N_FIELDS, state.shape[1])
+    return run_chunk(state, c, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens,
+                     fields, age, traj, ctl, UNBOUNDED)
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")

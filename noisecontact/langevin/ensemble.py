@@ -155,14 +155,11 @@ def _cat(parts, dtype):
 
 
 def _next_budget(budget: int, seconds: float, target: float) -> int:
-    """The next kernel call's budget: halve it when a call took over 2.5x the target
-    (a slower machine than the measured speed), double it (up to 64x) below 1/4.
-    Results never depend on it (`BatchKernel.chunk`)."""
-    if seconds > 2.5 * target:
-        return max(budget // 2, 10_000)
-    if seconds < 0.25 * target:
-        return min(budget * 2, 1 << 40)
-    return budget
+    """The next kernel call's budget: scaled by target / seconds of the last call (by a
+    factor 1/8 to 2 per call), so calls stay near `target` seconds on a machine slower
+    or faster than the measured speed.  Results never depend on it (`BatchKernel.chunk`)."""
+    f = min(max(target / max(seconds, 1e-9), 0.125), 2.0)
+    return int(min(max(budget * f, 10_000), 1 << 40))
 
 
 def _structured(t, cflag):

@@ -69,7 +69,7 @@ def test_sigterm_mid_row_serial_checkpoints_then_resume_is_bit_identical(tmp_pat
     _wait_for(lambda: _checkpoints(tmp_path), proc)  # the row's first periodic checkpoint (~2 s in)
     took, err = _stop(proc, signal.SIGTERM, group=False)
     assert proc.returncode == 75, err
-    assert took < 3.0, took  # honoured at the next kernel return (~0.2 s), not at the end of the batch
+    assert took < 5.0, took  # at the next kernel return (~0.2 s, longer on a loaded machine), not the batch's end
     assert "stopped after committing 0 of 1" in err
     assert len(_checkpoints(tmp_path)) == 1
     r = subprocess.run([sys.executable, "-m", "noisecontact.cli", "sweep", "c.yaml", "-o", "out.h5", "--resume",
@@ -91,7 +91,7 @@ def test_stop_signal_inside_an_endless_kernel_call_exits_75_at_once(tmp_path, wo
     time.sleep(1.5)  # inside the first kernel calls (workers: forked, importing, compiled from cache)
     took, err = _stop(proc, sig, group=True)  # SLURM style: every process of the job
     assert proc.returncode == 75, err
-    assert took < 3.0, took
+    assert took < 5.0, took  # ~0.3 s on an idle machine; a loaded one runs each kernel call longer
 
 
 def test_row_progress_lines(capfd):

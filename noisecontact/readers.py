@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 
 from .errors import ConfigError
+from .rows import MAX_GRID_ROWS
 
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 
@@ -155,7 +156,7 @@ def read_values(raw, path: str, **bounds) -> np.ndarray:
         check_keys(raw, path, {"start", "stop", "num", "spacing"}, required=("start", "stop", "num"))
         start = read_float(raw["start"], join(path, "start"), **bounds)
         stop = read_float(raw["stop"], join(path, "stop"), **bounds)
-        num = read_int(raw["num"], join(path, "num"), low=1, high=10_000_000)
+        num = read_int(raw["num"], join(path, "num"), low=1, high=MAX_GRID_ROWS)
         spacing = read_choice(raw.get("spacing", "linear"), join(path, "spacing"), ("linear", "log"))
         if spacing == "log":
             if start <= 0 or stop <= 0:

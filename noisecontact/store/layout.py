@@ -9,12 +9,15 @@ Layout (format_version 1; docs/results.md documents it, docs/cluster.md the shar
                                   shard_assignment_sha256 (and complete = False)
                            merged files also: merged_from (part names), merge_allow_partial,
                                   n_missing
-    /grid/                 load, reduced_load, K  (the full grid, fixed order)
+    /grid/                 load, reduced_load, K [, tau_L with a damping axis] (the full grid, fixed
+                           order); attrs load_name, noise_key, noise_units, n_load, n_damping,
+                           n_noise [, damping_key]
     /shard/rows            (shard files) the grid rows this shard owns
     /merge/missing_rows    (files merged with --allow-partial) rows no part had
     /results/              attrs: geometry constants (Pc, U_b, a0, m, tau_L, ...)
     /results/<method>/     one 1-D dataset per column, aligned by row, each with `units`;
-                           `done` (uint8): 1 where the row was computed
+                           `done` (uint8): 1 where the row was computed; the grid columns
+                           load_index, noise_index, noise_value [, damping_index, tau_L]
     /<ragged>/<method>/<row>  e.g. /waiting_times/langevin/17: structured array per row
 
 Write discipline.  HDF5 is not safe against `kill -9` during a metadata write, so a
@@ -41,6 +44,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import InputError
+from ..rows import GRID_COLUMN_UNITS, NOISE_UNITS
 from .journal import fsync_dir
 
 FORMAT = "noisecontact-results"
@@ -63,6 +67,49 @@ def journal_path(path) -> Path:
 
 def has_partial(path) -> bool:
     return partial_path(path).exists() or journal_path(path).exists()
+
+
+#: units of the fields of ragged per-row arrays (their `units` attribute lists each field)
+RAGGED_FIELD_UNITS = {"t": "s", "time": "s", "censored": "1"}
+
+
+def ragged_units(dtype: np.dtype) -> str:
+    """The `units` attribute of a ragged dataset: 'field: units' for each field ('t: s, censored: 1')."""
+    if dtype.names is None:
+        return RAGGED_FIELD_UNITS.get("t", "")
+    return ", ".join(f"{n}: {RAGGED_FIELD_UNITS.get(n, '?')}" for n in dtype.names)
+
+
+def grid_datasets(grid, setup, system: str) -> tuple[dict, dict]:
+    """The /grid datasets (name -> (values, units)) and attributes of a sweep's grid rows:
+    load, reduced_load, K, and tau_L with a damping axis; attrs load_name, the noise key and
+    its units, the axis lengths n_load, n_damping, n_noise and (with the axis) damping_key."""
+    data = {"load": (grid.load, "N"), "reduced_load": (grid.reduced_load, "1"), "K": (grid.K, "m^2/s^3")}
+    attrs = {"load_name": "F" if system == "rolling" else "P"}
+    if grid.tau_L is not None:
+        data["tau_L"] = (grid.tau_L, "s")
+    base = getattr(setup, "contact", setup)
+    kind = getattr(base, "noise_kind", None)
+    if kind is not None:
+        attrs["noise_key"] = kind
+        attrs["noise_units"] = NOISE_UNITS.get(kind, "")
+    damping = getattr(base, "damping_kind", None)
+    if damping is not None:
+        attrs["damping_key"] = damping
+    if grid.load_index is not None and len(grid):
+        attrs["n_load"] = np.int64(grid.load_index.max() + 1)
+        attrs["n_noise"] = np.int64(grid.noise_index.max() + 1)
+        attrs["n_damping"] = np.int64(grid.damping_index.max() + 1 if grid.damping_index is not None else 1)
+    return data, attrs
+
+
+def column_units(name: str, units: dict, grid_attrs: dict) -> str:
+    """A method column's units: the method's own, else those of the grid columns."""
+    if name in units:
+        return units[name]
+    if name == "noise_value":
+        return str(grid_attrs.get("noise_units", ""))
+    return GRID_COLUMN_UNITS.get(name, "")
 
 
 def fill_value(dtype: np.dtype):
@@ -140,23 +187,28 @@ def write_results(path, *, attrs: dict, grid: dict, grid_attrs: dict, constants:
             mg.attrs["stochastic"] = bool(m.stochastic)
             mg.attrs["description"] = m.description
             mg.attrs["warnings"] = string_array(m.warnings)
-            mg.create_dataset("done", data=np.asarray(m.done, dtype="u1"))
+            mg.create_dataset("done", data=np.asarray(m.done, dtype="u1")).attrs["units"] = "1"
             for name in sorted(m.columns):
                 ds = mg.create_dataset(name, data=m.columns[name])
-                ds.attrs["units"] = m.units.get(name, "")
+                ds.attrs["units"] = column_units(name, m.units, grid_attrs)
+                if name == "noise_value" and "noise_key" in grid_attrs:
+                    ds.attrs["noise_key"] = grid_attrs["noise_key"]
         for (rname, method) in sorted(ragged_rows):
             rg = h5.require_group(rname).require_group(method)
             for row in ragged_rows[(rname, method)]:
                 arr = fetch_ragged(rname, method, row)
                 if isinstance(arr, h5py.Dataset):  # from another results file (merge):
                     rg.copy(arr, rg, name=str(int(row)))  # raw chunk copy, no recompression
+                    if "units" not in rg[str(int(row))].attrs:  # a part from before units attrs
+                        rg[str(int(row))].attrs["units"] = ragged_units(arr.dtype)
                     continue
                 arr = np.asarray(arr)
                 if arr.size:
-                    rg.create_dataset(str(int(row)), data=arr, compression="gzip", compression_opts=4,
-                                      shuffle=True)
+                    ds = rg.create_dataset(str(int(row)), data=arr, compression="gzip", compression_opts=4,
+                                           shuffle=True)
                 else:
-                    rg.create_dataset(str(int(row)), data=arr)
+                    ds = rg.create_dataset(str(int(row)), data=arr)
+                ds.attrs["units"] = ragged_units(arr.dtype)
         h5.flush()
     with open(path, "rb+") as fh:
         os.fsync(fh.fileno())

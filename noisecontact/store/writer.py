@@ -15,7 +15,7 @@ import numpy as np
 from .._version import __version__
 from ..errors import InputError
 from .journal import JOURNAL_VERSION, CorruptRecord, Journal
-from .layout import (FORMAT, FORMAT_VERSION, MethodData, base_attrs, fill_value, journal_path,
+from .layout import (FORMAT, FORMAT_VERSION, MethodData, base_attrs, fill_value, grid_datasets, journal_path,
                      merge_column_dtype, partial_path, publish, string_array, write_results)
 
 
@@ -225,12 +225,9 @@ class ResultsWriter:
                          shard_count=np.int64(self.shard.count),
                          shard_assignment_sha256=self.header["shard_assignment_sha256"])
         attrs.update(self.extra_attrs)
-        grid = self.grid
+        grid_data, grid_attrs = grid_datasets(self.grid, self.config.setup, self.config.system)
         try:
-            write_results(tmp, attrs=attrs,
-                          grid={"load": (grid.load, "N"), "reduced_load": (grid.reduced_load, "1"),
-                                "K": (grid.K, "m^2/s^3")},
-                          grid_attrs={"load_name": "F" if self.config.system == "rolling" else "P"},
+            write_results(tmp, attrs=attrs, grid=grid_data, grid_attrs=grid_attrs,
                           constants=self.config.setup.describe(), methods=methods,
                           ragged_rows=ragged_rows, fetch_ragged=fetch,
                           shard_rows=self.rows if self.shard is not None else None)

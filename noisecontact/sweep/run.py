@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import InputError, Interrupted
 from ..methods import get_method
+from ..methods.dispatch import method_cost, run_method
 from ..store import ResultsWriter, has_partial, journal_path, open_results_file, partial_path
 from .executors import make_pool
 from .progress import Progress
@@ -47,7 +48,7 @@ def _run_unit(args):
     config, unit = args
     method = get_method(unit.method)
     rows = _grid_of(config).take(unit.index)
-    result = method.run(config, rows)
+    result = run_method(method, config, rows)  # per-row tau_L of a damping axis, grid columns
     return unit, result
 
 
@@ -106,8 +107,7 @@ def plan(config, shard=None) -> list[tuple]:
     out = []
     for name in config.methods:
         m = get_method(name)
-        cost = m.cost(config, grid) if m.cost is not None else np.full(len(grid), 1e-5)
-        out.append((m, grid, np.broadcast_to(np.asarray(cost, dtype=float), (len(grid),))))
+        out.append((m, grid, method_cost(m, config, grid)))
     return out
 
 

@@ -72,13 +72,13 @@ def parse_shard(text: str, environ=None) -> ShardSpec:
 def row_costs(config) -> np.ndarray:
     """Estimated CPU-seconds per grid row, summed over the config's methods."""
     from ..methods import get_method
+    from ..methods.dispatch import method_cost
 
     grid = config.grid()
     total = np.zeros(len(grid))
     for name in config.methods:
         m = get_method(name)
-        c = m.cost(config, grid) if m.cost is not None else None
-        c = np.full(len(grid), DEFAULT_COST) if c is None else np.broadcast_to(np.asarray(c, dtype=float), (len(grid),))
+        c = method_cost(m, config, grid, DEFAULT_COST)  # per tau_L group under a damping axis
         total += np.where(np.isfinite(c) & (c > 0), c, DEFAULT_COST)
     return total
 

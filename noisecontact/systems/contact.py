@@ -4,7 +4,7 @@ fibrils are contacts."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 import numpy as np
@@ -12,7 +12,7 @@ import numpy as np
 from ..contact import GEOMETRIES
 from ..errors import ConfigError
 from ..readers import check_keys, noise_to_K, read_choice, read_float, read_one_of, read_values
-from ..rows import TaskRows
+from ..rows import TaskRows, check_grid_size, grid_indices
 
 #: top-level config keys this system owns
 CONTACT_KEYS = frozenset({"contact", "particle", "absorb_at", "sweep"})
@@ -25,12 +25,14 @@ class ContactSetup:
 
     landscape: Any  # contact.Landscape
     m: float  # kg
-    tau_L: float  # s
+    tau_L: float | None  # s; None when the grid has a damping axis (tau_L per row)
     absorb_at: float  # absorbing point as a fraction of a1
     load_kind: str  # "reduced" | "newton"
     load_values: tuple
     noise_kind: str  # "K" | "inv_K" | "barrier_over_kT"
     noise_values: tuple
+    damping_kind: str | None = None  # None | "tau_L" | "omega_b_tau" (sweep.damping)
+    damping_values: tuple = ()
 
     system = "contact"
 
@@ -49,24 +51,64 @@ class ContactSetup:
         ls = self.landscape
         return self.friction * ls.length_scale**2 / ls.energy_scale
 
+    def grid_counts(self) -> dict:
+        """Axis name -> length, in row order (load-major, then damping, then noise)."""
+        counts = {"loads": len(self.load_values)}
+        if self.damping_kind is not None:
+            counts["damping values"] = len(self.damping_values)
+        counts["noise values"] = len(self.noise_values)
+        return counts
+
+    def barrier_frequency(self, s) -> np.ndarray:
+        """omega_b (1/s) at reduced loads s: the damping_ratio column over tau_L, from the
+        same helper the methods use (rates.common.contact_scales, evaluated at tau_L = 1 s)."""
+        from ..rates.common import contact_scales
+
+        s = np.asarray(s, dtype=float)
+        ls = self.landscape
+        rows = TaskRows(np.arange(s.size), s * ls.critical_load, s, np.ones(s.size))
+        return contact_scales(replace(self, tau_L=1.0), rows)[4]["damping_ratio"]
+
     def grid(self) -> TaskRows:
         ls = self.landscape
+        check_grid_size("sweep", self.grid_counts())
         s = np.asarray(self.load_values, dtype=float)
         if self.load_kind == "newton":
             s = s / ls.critical_load
         P = s * ls.critical_load
         nl, nn = s.size, len(self.noise_values)
-        s_rows = np.repeat(s, nn)
-        P_rows = np.repeat(P, nn)
-        v = np.tile(np.asarray(self.noise_values, dtype=float), nl)
-        K = noise_to_K(self.noise_kind, v, lambda: ls.barrier_height(P_rows), self.m, self.tau_L)
-        return TaskRows(np.arange(s_rows.size), P_rows, s_rows, K)
+        nd = len(self.damping_values) if self.damping_kind is not None else 1
+        li, di, ni = grid_indices(nl, nd, nn)
+        s_rows = s[li]
+        P_rows = P[li]
+        v = np.asarray(self.noise_values, dtype=float)[ni]
+        if self.damping_kind is None:
+            tau_rows, tau = None, self.tau_L
+        else:
+            tau_rows = tau = self.damping_tau_L()[li, di]
+        K = noise_to_K(self.noise_kind, v, lambda: ls.barrier_height(P_rows), self.m, tau)
+        return TaskRows(np.arange(s_rows.size), P_rows, s_rows, K, tau_L=tau_rows, noise_value=v,
+                        load_index=li, noise_index=ni, damping_index=di if self.damping_kind else None)
+
+    def damping_tau_L(self) -> np.ndarray:
+        """tau_L (s) of each (load, damping value): as given, or omega_b_tau / omega_b(load)."""
+        d = np.asarray(self.damping_values, dtype=float)
+        nl = len(self.load_values)
+        if self.damping_kind == "tau_L":
+            return np.broadcast_to(d, (nl, d.size))
+        s = np.asarray(self.load_values, dtype=float)
+        if self.load_kind == "newton":
+            s = s / self.landscape.critical_load
+        return d[None, :] / self.barrier_frequency(s)[:, None]
 
     def describe(self) -> dict:
         ls = self.landscape
         out = dict(ls.describe())
-        out.update(geometry=ls.geometry, m=self.m, tau_L=self.tau_L, absorb_at=self.absorb_at,
-                   time_scale=self.time_scale)
+        if self.damping_kind is None:
+            out.update(geometry=ls.geometry, m=self.m, tau_L=self.tau_L, absorb_at=self.absorb_at,
+                       time_scale=self.time_scale)
+        else:  # tau_L (and the time scale gamma a0^2 / U_b) differ by row: the tau_L column
+            out.update(geometry=ls.geometry, m=self.m, absorb_at=self.absorb_at, damping_key=self.damping_kind)
         return out
 
 
@@ -97,17 +139,21 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
     particle = raw.get("particle")
     if particle is None:
         raise ConfigError("particle", "required section is missing (m, tau_L)")
-    check_keys(particle, "particle", {"m", "tau_L"}, required=("m", "tau_L"))
+    sweep = raw.get("sweep")
+    has_damping = isinstance(sweep, Mapping) and "damping" in sweep
+    check_keys(particle, "particle", {"m", "tau_L"}, required=("m",) if has_damping else ("m", "tau_L"))
     m = read_float(particle["m"], "particle.m", low=0, unit="kg")
-    tau_L = read_float(particle["tau_L"], "particle.tau_L", low=0, unit="s")
+    if has_damping and "tau_L" in particle:
+        raise ConfigError("particle.tau_L", "sweep.damping sets tau_L per row; remove particle.tau_L "
+                                            "(or the damping axis)")
+    tau_L = None if has_damping else read_float(particle["tau_L"], "particle.tau_L", low=0, unit="s")
 
     absorb_at = 0.5 if "absorb_at" not in raw else read_float(
         raw["absorb_at"], "absorb_at", low=0, high=1, high_open=False)
 
-    sweep = raw.get("sweep")
     if sweep is None:
         raise ConfigError("sweep", "required section is missing (load, noise)")
-    check_keys(sweep, "sweep", {"load", "noise"}, required=("load", "noise"))
+    check_keys(sweep, "sweep", {"load", "noise", "damping"}, required=("load", "noise"))
     load_kind, load_raw = read_one_of(sweep["load"], "sweep.load", {"reduced", "newton"},
                                       "'reduced' (P/Pc in (0, 1)) or 'newton' (P < 0, N)")
     if load_kind == "reduced":
@@ -115,8 +161,46 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
     else:
         values = read_values(load_raw, "sweep.load.newton", low=Pc, high=0, unit="N (Pc..0)")
     noise_kind, noise_values = parse_noise(sweep["noise"])
-    return ContactSetup(landscape, m, tau_L, absorb_at, load_kind, tuple(values.tolist()),
-                        noise_kind, tuple(noise_values.tolist()))
+    damping_kind, damping_values = None, ()
+    if has_damping:
+        system = raw.get("system", "contact")
+        if system != "contact":
+            raise ConfigError("sweep.damping", f"a damping axis applies to system: contact only, not {system!r}")
+        damping_kind, damping_values = parse_damping(sweep["damping"])
+    setup = ContactSetup(landscape, m, tau_L, absorb_at, load_kind, tuple(values.tolist()),
+                         noise_kind, tuple(noise_values.tolist()), damping_kind, damping_values)
+    check_grid_size("sweep", setup.grid_counts())
+    if damping_kind == "omega_b_tau":
+        _check_damping_tau(setup)
+    return setup
+
+
+#: the range of the damping axis values: tau_L in s, omega_b tau_L dimensionless
+DAMPING_RANGE = {"tau_L": (0.0, 1.0e6), "omega_b_tau": (0.0, 1.0e6)}
+
+
+def parse_damping(damping) -> tuple[str, tuple]:
+    """`sweep.damping`: exactly one of tau_L: [...] (s) or omega_b_tau: [...] (omega_b tau_L
+    at each load), positive and finite."""
+    kind, raw = read_one_of(damping, "sweep.damping", {"tau_L", "omega_b_tau"},
+                            "'tau_L' (s, the same at every load) or 'omega_b_tau' (omega_b tau_L, "
+                            "tau_L chosen per load)")
+    low, high = DAMPING_RANGE[kind]
+    unit = {"tau_L": "s", "omega_b_tau": ""}[kind]
+    values = read_values(raw, f"sweep.damping.{kind}", low=low, high=high, high_open=False, unit=unit)
+    return kind, tuple(values.tolist())
+
+
+def _check_damping_tau(setup) -> None:
+    """omega_b_tau: every tau_L it implies is positive and finite (omega_b -> 0 at Pc)."""
+    tau = setup.damping_tau_L()
+    bad = ~(np.isfinite(tau) & (tau > 0))
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise ConfigError("sweep.damping.omega_b_tau",
+                          f"gives no finite positive tau_L at load {setup.load_values[i]!r} "
+                          f"(value {setup.damping_values[j]!r}): the barrier frequency vanishes there; "
+                          "move the load away from Pc or give tau_L")
 
 
 def parse_noise(noise) -> tuple[str, np.ndarray]:

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..readers import check_keys, join, noise_to_K, read_float, read_int, read_one_of, read_values
-from ..rows import TaskRows
+from ..rows import TaskRows, check_grid_size, grid_indices
 from .contact import parse_noise
 
 MAX_REDUCED_BIAS = 100.0
@@ -115,6 +115,7 @@ class RollingSetup:
         return math.sqrt(k * self.inertia_factor / self.m) * self.tau_L
 
     def grid(self) -> TaskRows:
+        check_grid_size("sweep", {"loads": len(self.load_values), "noise values": len(self.noise_values)})
         s = np.asarray(self.load_values, dtype=float)
         if self.load_kind == "newton":
             s = s / self.critical_force
@@ -122,7 +123,9 @@ class RollingSetup:
         s_rows = np.repeat(s, nn)
         v = np.tile(np.asarray(self.noise_values, dtype=float), nl)
         K = noise_to_K(self.noise_kind, v, lambda: self.U_b * self.reduced_barrier(s_rows), self.m, self.tau_L)
-        return TaskRows(np.arange(s_rows.size), s_rows * self.critical_force, s_rows, K)
+        li, _di, ni = grid_indices(nl, 1, nn)
+        return TaskRows(np.arange(s_rows.size), s_rows * self.critical_force, s_rows, K, noise_value=v,
+                        load_index=li, noise_index=ni)
 
     def describe(self) -> dict:
         return {"Fc": self.critical_force, "U_b": self.U_b, "wavelength": self.wavelength,

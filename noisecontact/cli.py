@@ -59,6 +59,7 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
     finished work (rerun with --resume), 1 other failure.
     """
     from .config import load_config
+    from .methods.dispatch import method_dry_run_lines
     from .sweep.run import check_output, plan, run_sweep
     from .sweep.executors import default_workers
     from .sweep.shard import parse_shard
@@ -77,10 +78,19 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
         grid = config.grid()
         setup = config.setup
         click.echo(f"config   {config_path}  (name: {config.name or '-'}, system: {config.system}, seed: {config.seed})")
-        n_load = len(set(np.round(grid.reduced_load, 15)))
-        click.echo(f"grid     {len(grid)} rows = {n_load} loads x {len(grid) // max(n_load, 1)} noise values")
+        counts = setup.grid_counts() if hasattr(setup, "grid_counts") else None
+        if counts is None:
+            n_load = len(set(np.round(grid.reduced_load, 15)))
+            counts = {"loads": n_load, "noise values": len(grid) // max(n_load, 1)}
+        click.echo(f"grid     {len(grid)} rows = " + " x ".join(f"{c} {name}" for name, c in counts.items()))
         click.echo(f"         P/Pc in [{grid.reduced_load.min():.6g}, {grid.reduced_load.max():.6g}], "
                    f"K in [{grid.K.min():.6g}, {grid.K.max():.6g}] m^2/s^3")
+        if grid.tau_L is not None:
+            d = np.asarray(setup.damping_values, dtype=float)
+            key = "omega_b*tau_L" if setup.damping_kind == "omega_b_tau" else "tau_L (s)"
+            click.echo(f"damping  sweep.damping.{setup.damping_kind}: {d.size} values, {key} in "
+                       f"[{d.min():.6g}, {d.max():.6g}]; tau_L per row in [{grid.tau_L.min():.6g}, "
+                       f"{grid.tau_L.max():.6g}] s")
         if hasattr(setup, "landscape"):
             ls = setup.landscape
             click.echo(f"geometry {ls.geometry}: Pc = {ls.critical_load:.6g} N, U_b = {ls.energy_scale:.6g} J, "
@@ -94,7 +104,7 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
             total += float(np.sum(cost))
             click.echo(f"method   {method.name:<18} {len(rows)} rows, est. {np.sum(cost):.3g} CPU-s"
                        f"  ({method.description})")
-            for line in (method.dry_run_lines(config, rows) if method.dry_run_lines else []):
+            for line in method_dry_run_lines(method, config, rows):
                 click.echo(f"         {line}")
         click.echo(f"estimate {total:.3g} CPU-s, ~{total / w:.3g} s wall on {w} worker(s)")
         click.echo(f"output   {out} (not written: dry run)")

@@ -96,6 +96,7 @@ def grid_datasets(grid, setup, system: str) -> tuple[dict, dict]:
     damping = getattr(base, "damping_kind", None)
     if damping is not None:
         attrs["damping_key"] = damping
+        attrs["damping_values"] = np.asarray(base.damping_values, dtype=float)
     if grid.load_index is not None and len(grid):
         attrs["n_load"] = np.int64(grid.load_index.max() + 1)
         attrs["n_noise"] = np.int64(grid.noise_index.max() + 1)

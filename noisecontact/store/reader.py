@@ -2,7 +2,8 @@
 (`read_results`), one row's ragged data (`read_ragged`)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+import importlib
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import h5py
@@ -14,7 +15,12 @@ from .layout import FORMAT, FORMAT_VERSION, journal_path
 
 @dataclass
 class Results:
-    """A results file read into memory (small: one row per grid point)."""
+    """A results file read into memory (small: one row per grid point).
+
+    `table(method)` is the method's columns as stored; `columns(method)` the same with the
+    grid columns (load_index, [damping_index,] noise_index) guaranteed, also for files
+    written before they were stored; `to_pandas(method)` and `to_xarray(method)` the tidy
+    table and the load x [damping x] noise array (docs/results.md)."""
 
     path: Path
     attrs: dict
@@ -23,15 +29,132 @@ class Results:
     tables: dict  # method -> {column: array}
     units: dict  # method -> {column: units}
     warnings: list
+    grid_attrs: dict = field(default_factory=dict)
+    column_attrs: dict = field(default_factory=dict)  # method -> {column: {attr: value}} (besides units)
 
     @property
     def methods(self) -> list[str]:
         return list(self.tables)
 
+    @property
+    def has_damping(self) -> bool:
+        """True when the sweep had a damping axis (sweep.damping)."""
+        return "tau_L" in self.grid
+
+    def shape(self) -> dict:
+        """Axis name -> length in row order: {'load': nl, ['damping': nd,] 'noise': nn}.
+        Files without the n_* grid attributes (older ones) are load-major, noise-minor:
+        the number of loads is the number of runs of equal consecutive loads."""
+        ga = self.grid_attrs
+        n = int(self.grid["K"].size)
+        if "n_load" in ga:
+            out = {"load": int(ga["n_load"])}
+            if self.has_damping:
+                out["damping"] = int(ga.get("n_damping", 1))
+            out["noise"] = int(ga["n_noise"])
+            return out
+        load = np.asarray(self.grid["load"])
+        nl = int(1 + np.count_nonzero(load[1:] != load[:-1])) if n else 0
+        if nl == 0 or n % nl or not np.array_equal(load, np.repeat(load[:: n // nl], n // nl)):
+            raise InputError(f"{self.path}: cannot tell the load x noise shape of this grid")
+        return {"load": nl, "noise": n // nl}
+
+    def columns(self, method: str) -> dict:
+        """The method's 1-D columns (aligned by row) with the grid indices present."""
+        t = dict(self.table(method))
+        n = int(self.grid["K"].size)
+        t = {k: v for k, v in t.items() if np.ndim(v) == 1 and len(v) == n}
+        shape = self.shape()
+        i = np.arange(n, dtype=np.int64)
+        nd = shape.get("damping", 1)
+        nn = shape["noise"]
+        t.setdefault("load_index", i // (nd * nn))
+        if "damping" in shape:
+            t.setdefault("damping_index", (i // nn) % nd)
+        t.setdefault("noise_index", i % nn)
+        return t
+
+    def column_units(self, method: str) -> dict:
+        u = dict(self.units.get(method, {}))
+        for k in ("load_index", "damping_index", "noise_index"):
+            u.setdefault(k, "1")
+        return u
+
+    def to_pandas(self, method: str):
+        """The method's rows as a pandas DataFrame (one row per grid point, text decoded);
+        units in `df.attrs['units']`, the noise key in `df.attrs['noise_key']`.  Needs pandas."""
+        pd = optional_import("pandas", "to_pandas")
+        cols = self.columns(method)
+        first = [k for k in ("load_index", "damping_index", "noise_index") if k in cols]
+        order = first + sorted(k for k in cols if k not in first)
+        df = pd.DataFrame({k: _decoded(cols[k]) for k in order})
+        df.index.name = "row"
+        units = self.column_units(method)
+        df.attrs["units"] = {k: units.get(k, "") for k in order}
+        df.attrs["noise_key"] = self.grid_attrs.get("noise_key", "")
+        df.attrs["method"] = method
+        return df
+
+    def to_xarray(self, method: str):
+        """The method's columns as an xarray Dataset with dims load x [damping x] noise.
+        Coordinates (each with a `units` attr): load (P or F in N) and reduced_load on
+        `load`; noise (the configured value; attr noise_key) on `noise`; damping (the
+        configured tau_L or omega_b_tau; attr damping_key) on `damping`.  Files written
+        before the noise values were stored use the noise index as the noise coordinate.
+        Needs xarray."""
+        xr = optional_import("xarray", "to_xarray")
+        shape = self.shape()
+        dims = tuple(shape)
+        sizes = tuple(shape.values())
+        cols = self.columns(method)
+        units = self.column_units(method)
+        ga = self.grid_attrs
+        nd = shape.get("damping", 1)
+        step = nd * shape["noise"]
+        coords = {
+            "load": ("load", np.asarray(self.grid["load"])[::step], {"units": "N", "name": ga.get("load_name", "P")}),
+            "reduced_load": ("load", np.asarray(self.grid["reduced_load"])[::step], {"units": "1"}),
+        }
+        if "noise_value" in cols:
+            coords["noise"] = ("noise", np.asarray(cols["noise_value"])[: shape["noise"]],
+                               {"units": str(ga.get("noise_units", units.get("noise_value", ""))),
+                                "noise_key": str(ga.get("noise_key", ""))})
+        else:
+            coords["noise"] = ("noise", np.arange(shape["noise"]), {"units": "1", "noise_key": "noise_index"})
+        if "damping" in shape:
+            dv = np.asarray(ga.get("damping_values", np.arange(nd)), dtype=float)
+            dkey = str(ga.get("damping_key", ""))
+            coords["damping"] = ("damping", dv, {"units": "s" if dkey == "tau_L" else "1", "damping_key": dkey})
+        skip = {"load_index", "damping_index", "noise_index", "noise_value", "reduced_load",
+                str(ga.get("load_name", "P"))}  # the load coordinate
+        data = {}
+        for k, v in cols.items():
+            if k in skip:
+                continue
+            data[k] = (dims, _decoded(v).reshape(sizes), {"units": units.get(k, "")})
+        ds = xr.Dataset(data, coords=coords)
+        ds.attrs.update(method=method, source=str(self.path))
+        return ds
+
     def table(self, method: str) -> dict:
         if method not in self.tables:
             raise InputError(f"{self.path}: no results for method '{method}'; it has: {', '.join(self.methods)}")
         return self.tables[method]
+
+
+def optional_import(name: str, what: str):
+    """Import an optional dependency, or InputError with one line saying how to get it."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        raise InputError(f"{what} needs {name}, which is not installed (pip install {name})") from None
+
+
+def _decoded(v) -> np.ndarray:
+    v = np.asarray(v)
+    if v.dtype.kind == "S":
+        return np.char.decode(v, "utf-8", errors="replace").astype(object)
+    return v
 
 
 def decode_attr(v):
@@ -124,13 +247,16 @@ def read_results(path, *, allow_incomplete: bool = False) -> Results:
         elif not attrs.get("complete", False) and not allow_incomplete:
             raise InputError(f"{path}: incomplete results (an interrupted run?); finish it with --resume")
         grid = {k: h5["grid"][k][...] for k in h5["grid"]}
+        grid_attrs = {k: decode_attr(v) for k, v in h5["grid"].attrs.items()}
         res = h5["results"]
         constants = {k: decode_attr(v) for k, v in res.attrs.items()}
-        tables, units = {}, {}
+        tables, units, column_attrs = {}, {}, {}
         for m in res:
             g = res[m]
             tables[m] = {k: g[k][...] for k in g}
             units[m] = {k: decode_attr(g[k].attrs.get("units", "")) for k in g}
+            column_attrs[m] = {k: {a: decode_attr(v) for a, v in g[k].attrs.items() if a != "units"}
+                               for k in g if len(g[k].attrs) > 1}
         warnings = list(attrs.get("warnings", []) or [])
         if isinstance(warnings, str):
             warnings = [warnings]
@@ -142,7 +268,7 @@ def read_results(path, *, allow_incomplete: bool = False) -> Results:
         raise InputError(f"{path}: damaged results file ({msg})") from None
     finally:
         h5.close()
-    return Results(path, attrs, grid, constants, tables, units, warnings)
+    return Results(path, attrs, grid, constants, tables, units, warnings, grid_attrs, column_attrs)
 
 
 def read_ragged(path, name: str, method: str, row: int) -> np.ndarray | None:

@@ -14,6 +14,7 @@ import numpy as np
 
 from ._version import __version__
 from .cli_collapse import collapse, landscape, plot
+from .cli_export import export
 from .cli_merge import merge
 from .store.fits import saved_fits
 from .errors import InputError, Interrupted
@@ -122,11 +123,17 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
 
 # ----------------------------------------------------------------------------------
 @cli.command()
-@click.argument("path", metavar="FILE", type=click.Path(dir_okay=False))
+@click.argument("path", metavar="FILE", type=click.Path())
 def info(path):
-    """Print a readable summary of a results file."""
-    from .store import read_results
+    """Print a readable summary of a results file (or of an unfinished run: FILE.partial.d,
+    or FILE while its journal exists: the rows committed so far)."""
+    from .store import journal_summary, read_results
 
+    if not Path(path).is_file() or Path(path).name.endswith(".partial.d"):
+        summary = journal_summary(path)
+        if summary is not None:
+            _info_journal(path, summary)
+            return
     res = read_results(path, allow_incomplete=True)
     a = res.attrs
     click.echo(f"file      {path}")
@@ -157,11 +164,29 @@ def info(path):
         click.echo(f"warning   {w}")
 
 
+def _info_journal(path, s: dict) -> None:
+    """`info` on an unfinished run: what its journal holds (read-only, no lock taken)."""
+    h = s["header"]
+    click.echo(f"file      {path}")
+    click.echo(f"journal   {s['journal']}: UNFINISHED run (noisecontact {h.get('noisecontact_version')}, "
+               f"started {h.get('created')}); {s['records']} committed work units")
+    click.echo(f"config    seed: {h.get('seed')}, sha256 {str(h.get('config_sha256'))[:12]}"
+               + (f", shard {h.get('shard')}" if h.get("shard") else ""))
+    owned = int(h.get("n_owned", s["n_rows"]) or 0)
+    click.echo(f"grid      {s['n_rows']} rows" + (f" ({owned} owned by this shard)" if owned != s["n_rows"] else ""))
+    for m in s["methods"]:
+        click.echo(f"method    {m:<18} {s['rows_done'][m]}/{owned} rows committed")
+    for bad in s["corrupt"]:
+        click.echo(f"warning   unverifiable record {bad} (its rows are recomputed on --resume)")
+    click.echo("finish it with `noisecontact sweep CONFIG -o <output> --resume`")
+
+
 # the commands of the other CLI modules (they always ship: a failing import is a real error)
 cli.add_command(collapse)
 cli.add_command(plot)
 cli.add_command(landscape)
 cli.add_command(merge)
+cli.add_command(export)
 
 
 def main(argv=None) -> int:

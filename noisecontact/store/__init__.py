@@ -15,10 +15,11 @@ from .journal import CorruptRecord, Journal
 from .layout import (FORMAT, FORMAT_VERSION, MethodData, base_attrs, has_partial, journal_path,
                      merge_column_dtype, partial_path, publish, write_results)
 from .merge import merge_parts
-from .reader import Results, decode_attr, describe_rows, open_results_file, read_ragged, read_results
+from .reader import (Results, decode_attr, describe_rows, journal_summary, open_results_file, read_ragged,
+                     read_results)
 from .writer import ResultsWriter
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "CorruptRecord", "Journal", "MethodData", "Results", "ResultsWriter",
-           "base_attrs", "decode_attr", "describe_rows", "has_partial", "journal_path", "merge_column_dtype",
+           "base_attrs", "decode_attr", "describe_rows", "has_partial", "journal_path", "journal_summary", "merge_column_dtype",
            "merge_parts", "open_results_file", "partial_path", "publish", "read_ragged", "read_results",
            "write_results"]

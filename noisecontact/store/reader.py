@@ -283,3 +283,39 @@ def read_ragged(path, name: str, method: str, row: int) -> np.ndarray | None:
         raise InputError(f"{path}: damaged results file ({exc})") from None
     finally:
         h5.close()
+
+
+def journal_summary(path) -> dict | None:
+    """What an unfinished sweep has committed so far, read-only (no lock is taken): for a
+    journal directory `X.h5.partial.d` or the final name `X.h5` of a run whose journal
+    exists.  None if there is no journal.  Returns the header (methods, n_rows, n_owned,
+    seed, config_sha256, created, shard), rows committed per method and the records that
+    failed verification."""
+    from .journal import CorruptRecord, Journal
+
+    path = Path(path)
+    root = path if path.name.endswith(".partial.d") and path.is_dir() else journal_path(path)
+    if not root.is_dir():
+        return None
+    j = Journal(root)
+    header = j.header()
+    sha = header.get("config_sha256", "")
+    n_rows = int(header.get("n_rows", 0) or 0)
+    methods = [str(m) for m in header.get("methods", [])]
+    done = {m: np.zeros(n_rows, dtype=bool) for m in methods}
+    records, bad = 0, []
+    for rec in j.record_paths():
+        try:
+            meta, npz = j.load(rec, sha)
+            with npz:
+                index = npz["index"]
+            m = meta["method"]
+            if m not in done or (index.size and (index.min() < 0 or index.max() >= n_rows)):
+                raise CorruptRecord("rows or method outside this sweep")
+        except CorruptRecord as exc:
+            bad.append(f"{rec.name}: {exc}")
+            continue
+        done[m][index] = True
+        records += 1
+    return {"journal": root, "header": header, "n_rows": n_rows, "methods": methods,
+            "rows_done": {m: int(d.sum()) for m, d in done.items()}, "records": records, "corrupt": bad}

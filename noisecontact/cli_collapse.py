@@ -252,9 +252,14 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=".", show_default=True,
               help="Directory for the PNG (created if missing).")
 @click.option("--method", "methods", multiple=True, help="Plot only these methods (repeatable).")
-def plot(results_path, out_dir, methods):
-    """Arrhenius plots of every method of a results file, side by side."""
-    from .plotting import plot_methods
+@click.option("--load-index", type=click.IntRange(min=0), default=None,
+              help="Turnover figure: only the panels of this load (counted from 0).")
+@click.option("--noise-index", type=click.IntRange(min=0), default=None,
+              help="Turnover figure: only the panels of this noise value (counted from 0).")
+def plot(results_path, out_dir, methods, load_index, noise_index):
+    """Arrhenius plots of every method of a results file, side by side; with a damping axis
+    also the turnover figure (rate / rate_TST against omega_b tau_L, <name>_turnover.png)."""
+    from .plotting import plot_methods, plot_turnover
     from .store import read_results
 
     res = read_results(results_path)
@@ -264,8 +269,20 @@ def plot(results_path, out_dir, methods):
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
+    if (load_index is not None or noise_index is not None) and not res.has_damping:
+        raise InputError(f"{results_path}: --load-index/--noise-index select turnover panels, but the file has "
+                         "no damping axis")
+    if res.has_damping:  # check the panel selection before anything is written
+        shape = res.shape()
+        for name, v, n in (("--load-index", load_index, shape["load"]), ("--noise-index", noise_index, shape["noise"])):
+            if v is not None and v >= n:
+                raise InputError(f"{name} {v}: the file has {n} values (0..{n - 1})")
     path = plot_methods(res, out / f"{Path(results_path).stem}_arrhenius.png", methods=list(methods) or None)
     click.echo(f"wrote {path}")
+    if res.has_damping:
+        path = plot_turnover(res, out / f"{Path(results_path).stem}_turnover.png", methods=list(methods) or None,
+                             load_index=load_index, noise_index=noise_index)
+        click.echo(f"wrote {path}")
 
 
 @click.command()

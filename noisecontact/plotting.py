@@ -210,3 +210,112 @@ def plot_landscape(setup, path, reduced_loads=None) -> Path:
                  "  (^ barrier top, v well)", fontsize=9)
     ax.legend(fontsize=7)
     return _save(fig, path)
+
+
+#: line styles of the deterministic methods in the turnover figure (others cycle)
+_TURNOVER_STYLE = {"mfpt_underdamped": dict(color="k", ls="-", lw=1.8),
+                   "kramers": dict(color="C3", ls="--", lw=1.2),
+                   "kramers_moderate": dict(color="C2", ls=":", lw=1.4),
+                   "kramers_turnover": dict(color="C0", ls="-.", lw=1.4),
+                   "mfpt": dict(color="C5", ls=(0, (5, 1, 1, 1)), lw=1.2)}
+#: at most this many (load, noise) panels unless the caller selects some
+MAX_TURNOVER_PANELS = 12
+
+
+def log_tst_rates(config, reduced_load, K, tau_L) -> np.ndarray:
+    """ln rate_TST (1/s) of the a-coordinate per row: (omega_w / 2 pi) exp(-barrier/kT_eff)
+    (at the flat punch with the wall's partition function), by `rates.kramers.log_tst_rate`
+    with each row's tau_L (kT_eff = m K tau_L / 2)."""
+    from .methods.dispatch import with_tau_L
+    from .rates.common import contact_scales
+    from .rates.kramers import log_tst_rate
+    from .rows import TaskRows
+
+    s, K, tau = (np.asarray(v, dtype=float) for v in (reduced_load, K, tau_L))
+    out = np.full(s.size, np.nan)
+    Pc = config.setup.landscape.critical_load
+    for t in np.unique(tau):
+        sel = tau == t
+        cfg = with_tau_L(config, t)
+        rows = TaskRows(np.flatnonzero(sel), s[sel] * Pc, s[sel], K[sel])
+        du, beta, _k1, k2, _cols = contact_scales(cfg.setup, rows)
+        out[sel] = log_tst_rate(cfg.setup, rows, du, beta, k2)
+    return out
+
+
+def plot_turnover(results, path, methods=None, load_index=None, noise_index=None) -> Path:
+    """The Kramers turnover: rate / rate_TST against omega_b tau_L (log-log), one panel per
+    (load, noise) pair of a file with a damping axis; deterministic methods as lines,
+    ensembles (finite rate_stderr) as points with error bars."""
+    from .config import parse_config
+
+    path = check_png_path(path)
+    if not results.has_damping:
+        raise InputError(f"{results.path}: no damping axis (sweep.damping) in this file; nothing to draw a "
+                         "turnover figure from")
+    methods = list(methods or results.methods)
+    config = parse_config(str(results.attrs.get("config", "")))
+    if not hasattr(config.setup, "landscape"):
+        raise InputError(f"{results.path}: system '{config.system}' has no contact barrier for a turnover figure")
+    g = results.grid
+    shape = results.shape()
+    log_tst = log_tst_rates(config, g["reduced_load"], g["K"], g["tau_L"])
+    cols = {m: results.columns(m) for m in methods}
+    ref = cols[methods[0]]
+    x_all = None
+    for m in methods:
+        if "damping_ratio" in cols[m] and np.all(np.isfinite(cols[m]["damping_ratio"])):
+            x_all = cols[m]["damping_ratio"]
+            break
+    if x_all is None:
+        raise InputError(f"{results.path}: no damping_ratio column to plot against")
+    li, ni = ref["load_index"], ref["noise_index"]
+    pairs = [(i, j) for i in range(shape["load"]) for j in range(shape["noise"])
+             if (load_index is None or i == load_index) and (noise_index is None or j == noise_index)]
+    if not pairs:
+        raise InputError(f"--load-index/--noise-index: no such panel (the file has {shape['load']} loads "
+                         f"x {shape['noise']} noise values, counted from 0)")
+    if len(pairs) > MAX_TURNOVER_PANELS:
+        pairs = pairs[:MAX_TURNOVER_PANELS]
+    ncol = min(3, len(pairs))
+    nrow = math.ceil(len(pairs) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.8 * ncol, 4.0 * nrow), squeeze=False, layout="constrained")
+    noise_key = str(results.grid_attrs.get("noise_key", "noise"))
+    for k, (i, j) in enumerate(pairs):
+        ax = axes[k // ncol, k % ncol]
+        cell = (li == i) & (ni == j)
+        for n_m, m in enumerate(methods):
+            t = cols[m]
+            if "log_rate" not in t:
+                continue
+            done = t.get("done", np.ones(cell.size)).astype(bool)
+            sel = cell & done & np.isfinite(t["log_rate"])
+            if not sel.any():
+                continue
+            o = np.argsort(x_all[sel])
+            x = x_all[sel][o]
+            y = np.exp(t["log_rate"][sel][o] - log_tst[sel][o])
+            se = t.get("rate_stderr")
+            if se is not None and np.any(np.isfinite(se[sel])):
+                e = np.where(np.isfinite(se[sel][o]), se[sel][o], 0.0) * np.exp(-log_tst[sel][o])
+                ax.errorbar(x, y, yerr=e, fmt="o", ms=4, capsize=2, color=f"C{(n_m + 6) % 10}", label=m)
+            else:
+                style = _TURNOVER_STYLE.get(m, dict(color=f"C{(n_m + 6) % 10}", ls="-", lw=1.0))
+                ax.plot(x, y, marker="." if sel.sum() < 8 else None, label=m, **style)
+        ax.axhline(1.0, color="0.6", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("$\\omega_b \\tau_L$")
+        if k % ncol == 0:
+            ax.set_ylabel("rate / rate$_{TST}$")
+        b = ref["barrier"][cell] / ref["kT_eff"][cell] if "barrier" in ref and "kT_eff" in ref else np.array([np.nan])
+        bt = f"{b.min():.3g}" if np.ptp(b) <= 1e-9 * abs(b.max()) else f"{b.min():.3g}-{b.max():.3g}"
+        nv = ref["noise_value"][cell][0] if "noise_value" in ref else j
+        ax.set_title(f"P/Pc = {g['reduced_load'][cell][0]:.3g}, {noise_key} = {nv:.4g}\n"
+                     f"barrier/kT_eff = {bt}", fontsize=9)
+        if k == 0:
+            ax.legend(fontsize=7)
+    for k in range(len(pairs), nrow * ncol):
+        axes[k // ncol, k % ncol].set_visible(False)
+    fig.suptitle(f"{results.path.name}: Kramers turnover (rate over the transition-state rate)", fontsize=10)
+    return _save(fig, path)

@@ -148,6 +148,11 @@ def info(path):
     g = res.grid
     click.echo(f"grid      {len(g['K'])} rows; reduced load in [{g['reduced_load'].min():.6g}, "
                f"{g['reduced_load'].max():.6g}], K in [{g['K'].min():.6g}, {g['K'].max():.6g}] m^2/s^3")
+    if res.has_damping:
+        shape = res.shape()
+        click.echo(f"damping   axis sweep.damping.{res.grid_attrs.get('damping_key', '?')}: "
+                   f"{' x '.join(f'{n} {k}' for k, n in shape.items())}; tau_L in "
+                   f"[{g['tau_L'].min():.6g}, {g['tau_L'].max():.6g}] s")
     for m in res.methods:
         t = res.tables[m]
         done = t["done"].astype(bool)

@@ -187,6 +187,9 @@ def test_damping_sweep_file_layout(turnover_file):
 def test_turnover_plot_and_tst_reference(turnover_file, tmp_path, capsys):
     from noisecontact.plotting import log_tst_rates
 
+    assert main(["info", str(turnover_file)]) == 0
+    assert "damping   axis sweep.damping.omega_b_tau: 1 load x 3 damping x 1 noise" in capsys.readouterr().out
+
     assert main(["plot", str(turnover_file), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert (tmp_path / "turn_turnover.png").stat().st_size > 10_000

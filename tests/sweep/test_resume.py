@@ -198,9 +198,13 @@ def test_writer_refuses_double_commit_and_foreign_rows(tmp_path, cfg):
 
 
 def test_interrupted_info_points_to_journal(tmp_path, cfg):
-    _half_done(cfg, tmp_path / "out.h5")
-    line = one_line_error(cli(["info", "out.h5"], tmp_path))
-    assert "journal" in line and "--resume" in line
+    w = _half_done(cfg, tmp_path / "out.h5")
+    # issue 15 item 6: `info` on an unfinished run prints what the journal holds (exit 0)
+    r = cli(["info", "out.h5"], tmp_path)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    assert "journal" in r.stdout and "UNFINISHED" in r.stdout and "--resume" in r.stdout
+    for m in cfg.methods:
+        assert f"{int(w.done(m).sum())}/{len(cfg.grid())} rows committed" in r.stdout
     with pytest.raises(InputError, match="a sweep journal"):
         read_results(tmp_path / "out.h5.partial.d")
     with pytest.raises(InputError, match="no such file"):

@@ -14,6 +14,7 @@ import numpy as np
 
 from ._version import __version__
 from .cli_collapse import collapse, landscape, plot
+from .cli_export import export
 from .cli_merge import merge
 from .store.fits import saved_fits
 from .errors import InputError, Interrupted, RunError
@@ -82,6 +83,7 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
     them, the rest complete) or another failure (committed work stays in the journal).
     """
     from .config import load_config
+    from .methods.dispatch import method_dry_run_lines
     from .sweep.run import check_output, plan, run_sweep
     from .sweep.executors import default_workers
     from .sweep.shard import parse_shard
@@ -101,10 +103,19 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
         grid = config.grid()
         setup = config.setup
         click.echo(f"config   {config_path}  (name: {config.name or '-'}, system: {config.system}, seed: {config.seed})")
-        n_load = len(set(np.round(grid.reduced_load, 15)))
-        click.echo(f"grid     {len(grid)} rows = {n_load} loads x {len(grid) // max(n_load, 1)} noise values")
+        counts = setup.grid_counts() if hasattr(setup, "grid_counts") else None
+        if counts is None:
+            n_load = len(set(np.round(grid.reduced_load, 15)))
+            counts = {"loads": n_load, "noise values": len(grid) // max(n_load, 1)}
+        click.echo(f"grid     {len(grid)} rows = " + " x ".join(f"{c} {name}" for name, c in counts.items()))
         click.echo(f"         P/Pc in [{grid.reduced_load.min():.6g}, {grid.reduced_load.max():.6g}], "
                    f"K in [{grid.K.min():.6g}, {grid.K.max():.6g}] m^2/s^3")
+        if grid.tau_L is not None:
+            d = np.asarray(setup.damping_values, dtype=float)
+            key = "omega_b*tau_L" if setup.damping_kind == "omega_b_tau" else "tau_L (s)"
+            click.echo(f"damping  sweep.damping.{setup.damping_kind}: {d.size} values, {key} in "
+                       f"[{d.min():.6g}, {d.max():.6g}]; tau_L per row in [{grid.tau_L.min():.6g}, "
+                       f"{grid.tau_L.max():.6g}] s")
         if hasattr(setup, "landscape"):
             ls = setup.landscape
             click.echo(f"geometry {ls.geometry}: Pc = {ls.critical_load:.6g} N, U_b = {ls.energy_scale:.6g} J, "
@@ -118,7 +129,7 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
             total += float(np.sum(cost))
             click.echo(f"method   {method.name:<18} {len(rows)} rows, est. {np.sum(cost):.3g} CPU-s"
                        f"  ({method.description})")
-            for line in (method.dry_run_lines(config, rows) if method.dry_run_lines else []):
+            for line in method_dry_run_lines(method, config, rows):
                 click.echo(f"         {line}")
         click.echo(f"estimate {total:.3g} CPU-s, ~{total / w:.3g} s wall on {w} worker(s)")
         click.echo(f"output   {out} (not written: dry run)")
@@ -149,11 +160,17 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
 \b
   noisecontact info quickstart.h5
 """)
-@click.argument("path", metavar="FILE", type=click.Path(dir_okay=False))
+@click.argument("path", metavar="FILE", type=click.Path())
 def info(path):
-    """Print a readable summary of a results file."""
-    from .store import read_results
+    """Print a readable summary of a results file (or of an unfinished run: FILE.partial.d,
+    or FILE while its journal exists: the rows committed so far)."""
+    from .store import journal_summary, read_results
 
+    if not Path(path).is_file() or Path(path).name.endswith(".partial.d"):
+        summary = journal_summary(path)
+        if summary is not None:
+            _info_journal(path, summary)
+            return
     res = read_results(path, allow_incomplete=True)
     a = res.attrs
     click.echo(f"file      {path}")
@@ -168,6 +185,11 @@ def info(path):
     g = res.grid
     click.echo(f"grid      {len(g['K'])} rows; reduced load in [{g['reduced_load'].min():.6g}, "
                f"{g['reduced_load'].max():.6g}], K in [{g['K'].min():.6g}, {g['K'].max():.6g}] m^2/s^3")
+    if res.has_damping:
+        shape = res.shape()
+        click.echo(f"damping   axis sweep.damping.{res.grid_attrs.get('damping_key', '?')}: "
+                   f"{' x '.join(f'{n} {k}' for k, n in shape.items())}; tau_L in "
+                   f"[{g['tau_L'].min():.6g}, {g['tau_L'].max():.6g}] s")
     for m in res.methods:
         t = res.tables[m]
         done = t["done"].astype(bool)
@@ -184,11 +206,29 @@ def info(path):
         click.echo(f"warning   {w}")
 
 
+def _info_journal(path, s: dict) -> None:
+    """`info` on an unfinished run: what its journal holds (read-only, no lock taken)."""
+    h = s["header"]
+    click.echo(f"file      {path}")
+    click.echo(f"journal   {s['journal']}: UNFINISHED run (noisecontact {h.get('noisecontact_version')}, "
+               f"started {h.get('created')}); {s['records']} committed work units")
+    click.echo(f"config    seed: {h.get('seed')}, sha256 {str(h.get('config_sha256'))[:12]}"
+               + (f", shard {h.get('shard')}" if h.get("shard") else ""))
+    owned = int(h.get("n_owned", s["n_rows"]) or 0)
+    click.echo(f"grid      {s['n_rows']} rows" + (f" ({owned} owned by this shard)" if owned != s["n_rows"] else ""))
+    for m in s["methods"]:
+        click.echo(f"method    {m:<18} {s['rows_done'][m]}/{owned} rows committed")
+    for bad in s["corrupt"]:
+        click.echo(f"warning   unverifiable record {bad} (its rows are recomputed on --resume)")
+    click.echo("finish it with `noisecontact sweep CONFIG -o <output> --resume`")
+
+
 # the commands of the other CLI modules (they always ship: a failing import is a real error)
 cli.add_command(collapse)
 cli.add_command(plot)
 cli.add_command(landscape)
 cli.add_command(merge)
+cli.add_command(export)
 
 
 def main(argv=None) -> int:

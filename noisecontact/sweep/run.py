@@ -22,6 +22,7 @@ import numpy as np
 from .. import rowstate
 from ..errors import InputError, Interrupted, RunError
 from ..methods import MethodResult, get_method
+from ..methods.dispatch import grid_columns, method_cost, run_method
 from ..store import ResultsWriter, has_partial, journal_path, open_results_file, partial_path
 from ..store import Journal
 from ..store.layout import STATUS_ERROR, STATUS_OK, disk_error, fill_value, merge_column_dtype, name_max, not_ours
@@ -86,7 +87,8 @@ def is_row_failure(exc: BaseException) -> bool:
 
 
 def run_rows_isolated(method, config, rows) -> MethodResult:
-    """`method.run(config, rows)`, such that a row that raises fails alone.
+    """`run_method(method, config, rows)` (methods/dispatch.py: per-row tau_L of a damping
+    axis, the grid columns), such that a row that raises fails alone.
 
     If the block raises, every row is computed on its own (rows are pure functions of
     (config, row), so the others get the numbers they would have had anyway); a row that
@@ -94,7 +96,7 @@ def run_rows_isolated(method, config, rows) -> MethodResult:
     (NaN, 0, "") in the other columns and a warning naming it.  Stop signals and
     KeyboardInterrupt (not `Exception`s) are never caught."""
     try:
-        return _with_status(method.run(config, rows), [None] * len(rows))
+        return _with_status(run_method(method, config, rows), [None] * len(rows))
     except Exception as exc:  # noqa: BLE001 - isolated row by row below
         if len(rows) == 0 or not is_row_failure(exc):
             raise
@@ -102,7 +104,7 @@ def run_rows_isolated(method, config, rows) -> MethodResult:
     for j in range(len(rows)):
         one = rows.take([j])
         try:
-            parts.append(method.run(config, one))
+            parts.append(run_method(method, config, one))
             errors.append(None)
         except Exception as exc:  # noqa: BLE001 - recorded in the row (status = error)
             if not is_row_failure(exc):
@@ -125,6 +127,7 @@ def run_rows_isolated(method, config, rows) -> MethodResult:
         ragged[name] = [None if p is None else p.ragged[name][0] for p in parts]
     for p in ok:
         warnings.extend(w for w in p.warnings if w not in warnings)
+    columns.update(grid_columns(rows))  # a failed row still knows where it sits in the grid
     return _with_status(MethodResult(columns, ragged=ragged, warnings=warnings), errors)
 
 
@@ -234,8 +237,7 @@ def plan(config, shard=None) -> list[tuple]:
     out = []
     for name in config.methods:
         m = get_method(name)
-        cost = m.cost(config, grid) if m.cost is not None else np.full(len(grid), 1e-5)
-        out.append((m, grid, np.broadcast_to(np.asarray(cost, dtype=float), (len(grid),))))
+        out.append((m, grid, method_cost(m, config, grid)))
     return out
 
 

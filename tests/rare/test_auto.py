@@ -27,7 +27,7 @@ def test_auto_uses_the_exact_quadrature_for_overdamped():
 
 
 #: the underdamped solver's resolution in the fast tests below (its default, 1, costs ~3-10
-#: CPU-s per row; at 0.3 its error estimate is ~5-10% at omega_b tau_L ~ 11, 3-6 kT, so a
+#: CPU-s per row; at 0.3 its error estimates at omega_b tau_L ~ 11, 3 and 6 kT differ, so a
 #: target between the two rows' estimates splits them)
 LOW_RES = 0.3
 
@@ -55,7 +55,8 @@ def test_auto_serves_underdamped_rows_by_the_exact_solver_where_its_estimate_mee
     rows = cfg0.grid()
     ref = low_res_solver(cfg0.setup, rows)
     err = ref["rate_error_estimate"]
-    assert err[0] < err[1], err  # the premise of the split (the estimate grows with the barrier here)
+    assert err[0] != err[1], err  # the premise of the split: the two estimates differ
+    g, b = (0, 1) if err[0] < err[1] else (1, 0)  # the row that meets the target, the one that does not
     target = float(np.sqrt(err[0] * err[1]))
     cfg = make_config([3.0, 6.0], model="underdamped", tau_L=1e-3, target=target, methods="[auto]")
     names, est = auto.choose_methods(cfg, rows)
@@ -63,17 +64,17 @@ def test_auto_serves_underdamped_rows_by_the_exact_solver_where_its_estimate_mee
     fb_names, _ = auto.stochastic_choice(cfg, rows)
     res = get_method("auto").run(cfg, rows)
     c = res.columns
-    assert list(c["served_by"]) == [b"mfpt_underdamped", fb_names[1].encode()]
-    assert c["log_rate"][0] == ref["log_rate"][0]  # the solver's own number
-    assert c["log_rate_stderr"][0] == err[0] and c["rate_stderr"][0] == pytest.approx(c["rate"][0] * err[0], rel=1e-12)
-    assert c["rate_ci_low"][0] < c["rate"][0] < c["rate_ci_high"][0]
-    assert c["n_steps"][0] == 0 and c["n_steps"][1] > 0
+    assert c["served_by"][g] == b"mfpt_underdamped" and c["served_by"][b] == fb_names[b].encode()
+    assert c["log_rate"][g] == ref["log_rate"][g]  # the solver's own number
+    assert c["log_rate_stderr"][g] == err[g] and c["rate_stderr"][g] == pytest.approx(c["rate"][g] * err[g], rel=1e-12)
+    assert c["rate_ci_low"][g] < c["rate"][g] < c["rate_ci_high"][g]
+    assert c["n_steps"][g] == 0 and c["n_steps"][b] > 0
     assert np.all(np.isfinite(c["wall_time"])) and np.all(c["wall_time"] > 0)
     assert any("served by" in w and "mfpt_underdamped error estimate" in w for w in res.warnings)
     # deterministic: another seed gives the same exact row, bit for bit
-    cfg2 = make_config([3.0], model="underdamped", tau_L=1e-3, target=target, seed=7, methods="[auto]")
+    cfg2 = make_config([[3.0, 6.0][g]], model="underdamped", tau_L=1e-3, target=target, seed=7, methods="[auto]")
     c2 = get_method("auto").run(cfg2, cfg2.grid()).columns
-    assert c2["served_by"][0] == b"mfpt_underdamped" and c2["log_rate"][0] == c["log_rate"][0]
+    assert c2["served_by"][0] == b"mfpt_underdamped" and c2["log_rate"][0] == c["log_rate"][g]
 
 
 def test_auto_dry_run_names_the_exact_solver_and_its_fallback():

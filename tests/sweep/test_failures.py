@@ -266,7 +266,9 @@ def test_failing_row_fails_alone_others_bit_identical(work, ref, max_batch, caps
             continue
         keep = np.arange(20) != 5
         assert v[keep].tobytes() == t0[col][keep].tobytes(), col  # other rows: the same bits
-        if v.dtype.kind == "f":
+        if col in ("load_index", "noise_index", "noise_value", "damping_index", "tau_L"):
+            assert v[5] == t0[col][5], col  # a failed row still knows where it sits in the grid
+        elif v.dtype.kind == "f":
             assert np.isnan(v[5]), col
     with h5py.File(work / "out.h5") as f:  # status/error are in every method group, units ""
         for m in ("kramers", "mfpt"):

@@ -18,6 +18,11 @@ Ito reading of the x-space SDE adds the drift 1/(beta_c x^2) in y, i.e. multipli
 by x.  The MFPT is coordinate-free; it is evaluated in x with `rates.mfpt.log_mfpt`
 using p_x = p_y * x and D_x = D / x^2, absorbing at absorb_at * a1, start at a2,
 reflecting at the punch wall or where the density is below e^-60 of its peak.
+
+Rows with a long slide past the barrier (beta_c (V(a1) - V(absorb_at a1)) > DIRECT_SLIDE_LIMIT),
+a small barrier (near Pc) or a load below SMALLEST_REDUCED_LOAD are integrated in e = x - x1
+with the cancellation-free V of `LocalV` (`contact_log_mfpt_local`, as `mfpt` does near Pc);
+the others keep the direct path (docs/rates.md, `mfpt_contact`).
 """
 from __future__ import annotations
 

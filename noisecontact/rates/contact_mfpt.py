@@ -132,8 +132,8 @@ def _contact_log_mfpt_direct(landscape, s, beta, absorb_at: float, ito: bool) ->
 #: `mfpt`: no panel spans more than a factor e^2.5 of the density)
 CONTACT_SLIDE_LEVELS = np.concatenate([0.5 * np.linspace(0.0, 3.2, 11) ** 2, np.arange(7.5, 100.1, 2.5)])
 _GL16_T, _GL16_W = np.polynomial.legendre.leggauss(16)
-_GL16_U = 0.5 * (_GL16_T + 1.0)  # nodes and weights on [0, 1]
-_GL16_WU = 0.5 * _GL16_W
+#: terms of the series of L4 (below): the remainder is < 2e-15 of L4 for |r| < 0.1
+_L4_TERMS = 14
 _SLIDE_PANELS = 24
 
 
@@ -145,8 +145,8 @@ class LocalV:
     an identity for V = 5/6 c5 x^6 + 3/4 c3 x^4 + 2/3 c2 x^3 + 1/2 c1 x^2 - c_{-1} ln x, with
     b2 = V''(x1)/2 = -x1 k1 / 2 (k1 from the cancellation-free curvature, `Landscape.analyze`),
     b3..b6 the Taylor coefficients of the polynomial (plus -c_{-1}/(3 x1^3) in b3) and
-    L4(r) = ln(1 + r) - r + r^2/2 - r^3/3 = -r^4 int_0^1 t^3 / (1 + r t) dt, evaluated by
-    16-point Gauss-Legendre for |r| < 1/2 (no cancellation) and directly beyond.  Forces and
+    L4(r) = ln(1 + r) - r + r^2/2 - r^3/3 = -r^4 sum_k (-r)^k / (k + 4), by its series for
+    |r| < 0.1 (no cancellation) and directly beyond (a relative error below ~4e-13 of L4).  Forces and
     curvatures come from `contact.base.LocalEnergy` (V' = x u', V'' = u' + x u'')."""
 
     def __init__(self, landscape, an):
@@ -167,9 +167,12 @@ class LocalV:
         b2, b3, b4, b5, b6 = (self._col(v, e) for v in self.b)
         x1, cm = self._col(self.x1, e), self._col(self.cm, e)
         r = e / x1
-        small = np.abs(r) < 0.5
-        rs = np.where(small, r, 0.0)[..., None]
-        L4_small = -rs[..., 0] ** 4 * np.sum(_GL16_WU * _GL16_U**3 / (1.0 + rs * _GL16_U), axis=-1)
+        small = np.abs(r) < 0.1
+        rs = np.where(small, r, 0.0)
+        acc = np.zeros_like(rs)
+        for k in range(_L4_TERMS - 1, -1, -1):  # -r^4 sum_k (-r)^k / (k + 4), Horner
+            acc = acc * -rs + 1.0 / (k + 4)
+        L4_small = -rs**4 * acc
         with np.errstate(divide="ignore", invalid="ignore"):
             rl = np.where(small, 0.5, r)
             L4_large = np.log1p(rl) - rl + rl**2 / 2 - rl**3 / 3

@@ -188,12 +188,12 @@ def test_newton_load_rounding_to_zero_is_refused(tmp_path, capsys):
     |Pc| = 433 N): one line, exit 2, no output.  (A load next to Pc cannot round to
     P/Pc = 1: the relative spacing of floats is > 2^-53, twice what rounding to 1 needs.)"""
     contact = {"punch_radius": 1e-2, "E_star": 1e10, "W": 1.0}
-    cfg = build_config("flat", contact=contact, load=[0.5], noise={"K": [1.0]}, method=["kramers"])
+    cfg = build_config("flat", contact=contact, load=[0.5], noise={"barrier_over_kT": [5.0]}, method=["kramers"])
     Pc = cfg.setup.landscape.critical_load
     P = -5e-324
     assert P / Pc == 0.0 and Pc < P < 0  # the case: a valid load whose ratio rounds to 0
     assert math.nextafter(Pc, 0.0) / Pc < 1.0
-    text = config_yaml("flat", contact=contact, load={"newton": [P]}, noise={"K": [1.0]}, method=["kramers"])
+    text = config_yaml("flat", contact=contact, load={"newton": [P]}, noise={"barrier_over_kT": [5.0]}, method=["kramers"])
     path = tmp_path / "c.yaml"
     path.write_text(text)
     capsys.readouterr()

@@ -114,7 +114,14 @@ def export_csv(results_path, out_dir, *, methods=None, overwrite: bool = False) 
     return written
 
 
-@click.command()
+@click.command(short_help="Write one tidy CSV per method of a results file (units in the headers).",
+               epilog="""Examples:
+
+\b
+  noisecontact export quickstart.h5 --csv quickstart_csv       # kramers.csv, mfpt.csv
+  noisecontact export tour.h5 --csv tables --method langevin   # + langevin.waiting_times.csv
+  noisecontact export tour.h5 --csv tables --overwrite
+""")
 @click.argument("results_path", metavar="RESULTS", type=click.Path(dir_okay=False))
 @click.option("--csv", "csv_dir", type=click.Path(file_okay=False), required=True, metavar="DIR",
               help="Directory for the CSV files (created if missing): <method>.csv per method, "
@@ -122,9 +129,7 @@ def export_csv(results_path, out_dir, *, methods=None, overwrite: bool = False) 
 @click.option("--method", "methods", multiple=True, help="Export only these methods (repeatable).")
 @click.option("--overwrite", is_flag=True, help="Replace existing CSV files of the same names.")
 def export(results_path, csv_dir, methods, overwrite):
-    """Write one tidy CSV per method of RESULTS (units in the headers, `name [units]`).
-
-    Example: noisecontact export quickstart.h5 --csv quickstart_csv
-    """
+    """Write one tidy CSV per method of RESULTS (units in the headers, `name [units]`; `[1]`
+    for dimensionless numbers, no brackets for text columns)."""
     for path in export_csv(results_path, csv_dir, methods=methods, overwrite=overwrite):
         click.echo(f"wrote {path}")

@@ -237,10 +237,10 @@ def test_readme_is_short_and_keeps_the_quick_start():
     assert n < README_MAX_LINES, f"README.md has {n} lines; move detail into docs/ (limit {README_MAX_LINES})"
     assert ("python3 -m pip install -e . && noisecontact sweep configs/quickstart.yaml -o quickstart.h5 "
             "--overwrite && noisecontact info quickstart.h5") in text
-    assert "python3 -m pip install -e '.[test]' && python3 -m pytest -q" in text
+    assert "python3 -m pip install -e '.[test]' && python3 -m pytest -q -n auto" in text
     ci = ROOT / ".ci" / "run"
-    if ci.exists():  # CI runs the README's test command
-        assert "python -m pytest -q" in ci.read_text(encoding="utf-8")
+    if ci.exists():  # CI runs the README's test command (pytest-xdist on every core)
+        assert "python -m pytest -q -n auto" in ci.read_text(encoding="utf-8")
 
 
 def test_readme_lists_every_method():

@@ -134,7 +134,10 @@ def test_export_csv_round_trip_and_refusal(results_file, tmp_path, capsys):
     back = pd.read_csv(out / "kramers.csv")
     assert back.columns[0] == "load_index [1]" and "log_rate [ln(1/s)]" in back.columns
     want = read_results(results_file).to_pandas("kramers")
-    for col in want.columns:
+    text = [c for c in want.columns if not pd.api.types.is_numeric_dtype(want[c])]
+    assert set(text) >= {"status", "error"}  # text columns: no unit brackets
+    assert list(back["status"]) == ["ok"] * len(back) and back["error"].isna().all()
+    for col in (c for c in want.columns if c not in text):
         head = f"{col} [{want.attrs['units'][col] or '1'}]"
         got = back[head].to_numpy()
         w = want[col].to_numpy()

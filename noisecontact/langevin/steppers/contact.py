@@ -37,7 +37,7 @@ import numpy as np
 from ...contact import power_sum
 from ..rng import normal_finish, normal, took_slow_path, ziggurat_fast
 from . import FASTMATH
-from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane
+from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane, restore_lanes, save_lanes
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
@@ -138,12 +138,7 @@ def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
         active = started
         Le = L
     else:
-        started, active, Le = ctl[1], ctl[2], ctl[3]
-        for l in range(L):
-            for w in range(5):
-                flds[w, l] = fields[w, l]
-            age[l] = age_s[l]
-            traj[l] = traj_s[l]
+        started, active, Le = restore_lanes(flds, age, traj, fields, age_s, traj_s, ctl)
     steps = 0
     work = 0
     while active > 0:
@@ -204,15 +199,7 @@ def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
                 active -= idled
         if active > 0 and active * 2 <= Le and Le > 8:
             Le = compact_lanes(state, traj, age, flds, Le)
-    for l in range(L):
-        for w in range(5):
-            fields[w, l] = flds[w, l]
-        age_s[l] = age[l]
-        traj_s[l] = traj[l]
-    ctl[0] = 1
-    ctl[1] = started
-    ctl[2] = active
-    ctl[3] = Le
+    save_lanes(fields, age_s, traj_s, ctl, flds, age, traj, started, active, Le)
     return steps
 
 

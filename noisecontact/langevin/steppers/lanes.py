@@ -19,6 +19,33 @@ def new_lane_state(n_fields, L):
             np.zeros(4, dtype=np.int64))
 
 
+@nb.njit(cache=True)
+def restore_lanes(flds, age, traj, fields, age_s, traj_s, ctl):
+    """A chunked batch resumes: copy the saved walkers (`fields`, `age_s`, `traj_s`, the
+    state `new_lane_state` made) into the kernel's local lanes (`flds`, `age`, `traj`).
+    Returns (trajectories started, active lanes, swept width) from ctl."""
+    for l in range(age.size):
+        for w in range(flds.shape[0]):
+            flds[w, l] = fields[w, l]
+        age[l] = age_s[l]
+        traj[l] = traj_s[l]
+    return ctl[1], ctl[2], ctl[3]
+
+
+@nb.njit(cache=True)
+def save_lanes(fields, age_s, traj_s, ctl, flds, age, traj, started, active, Le):
+    """A kernel call ends: keep its local lanes for the next call (`restore_lanes`)."""
+    for l in range(age.size):
+        for w in range(flds.shape[0]):
+            fields[w, l] = flds[w, l]
+        age_s[l] = age[l]
+        traj_s[l] = traj[l]
+    ctl[0] = 1
+    ctl[1] = started
+    ctl[2] = active
+    ctl[3] = Le
+
+
 @nb.njit(inline="always")
 def refill_lane(l, traj, age, started, n_traj):
     """After lane l's trajectory ended: give it the next trajectory (age 0), or idle it

@@ -47,7 +47,7 @@ from ...contact import power_sum
 from ...contact.power_sum import reduced_curvature
 from ..rng import normal_finish, next_double, ziggurat_fast
 from . import FASTMATH
-from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane
+from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane, restore_lanes, save_lanes
 
 QMAX = 23.0  # bridge kill probabilities below e^-23 (1e-10) are not drawn
 
@@ -208,11 +208,7 @@ def run_chunk(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
             if traj[l] < 0:
                 age[l] = -never
     else:
-        started, active, Le = ctl[1], ctl[2], ctl[3]
-        for l in range(L):
-            q[l] = fields[0, l]
-            age[l] = age_s[l]
-            traj[l] = traj_s[l]
+        started, active, Le = restore_lanes(flds, age, traj, fields, age_s, traj_s, ctl)
     steps = 0
     work = 0
     while active > 0:
@@ -270,14 +266,7 @@ def run_chunk(model, scheme, state, c, ito, q0, b, qw, beta, dt, n_max, n_traj, 
         # compaction: when at most half the swept lanes live, move them to the front
         if active > 0 and active * 2 <= Le and Le > 8:
             Le = compact_lanes(state, traj, age, flds, Le)
-    for l in range(L):
-        fields[0, l] = q[l]
-        age_s[l] = age[l]
-        traj_s[l] = traj[l]
-    ctl[0] = 1
-    ctl[1] = started
-    ctl[2] = active
-    ctl[3] = Le
+    save_lanes(fields, age_s, traj_s, ctl, flds, age, traj, started, active, Le)
     return steps
 
 

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from ..contact.base import SMALLEST_REDUCED_LOAD, Analysis, reduced_curvature, reduced_force
-from .mfpt import NEAR_PC_BARRIER, graded_breaks, log_mfpt
+from .mfpt import NEAR_PC_BARRIER, SLIDE_LEVELS, graded_breaks, log_mfpt, log_spaced_nodes, slide_level_points
 
 
 def reduced_V(c, x):
@@ -128,13 +128,11 @@ def _contact_log_mfpt_direct(landscape, s, beta, absorb_at: float, ito: bool) ->
 
 # ---- near Pc and long slides: the quadrature in e = x - x1 (docs/rates.md, `mfpt_contact`) ----
 
-#: G = beta_c (V1 - V) levels of the panel breakpoints past the barrier top (the levels of
-#: `mfpt`: no panel spans more than a factor e^2.5 of the density)
-CONTACT_SLIDE_LEVELS = np.concatenate([0.5 * np.linspace(0.0, 3.2, 11) ** 2, np.arange(7.5, 100.1, 2.5)])
-_GL16_T, _GL16_W = np.polynomial.legendre.leggauss(16)
+# the panel breakpoints past the barrier top sit at the G = beta_c (V1 - V) levels of `mfpt`
+# (mfpt.SLIDE_LEVELS: no panel spans more than a factor e^2.5 of the density)
+
 #: terms of the series of L4 (below): the remainder is < 2e-15 of L4 for |r| < 0.1
 _L4_TERMS = 14
-_SLIDE_PANELS = 24
 
 
 class LocalV:
@@ -220,31 +218,9 @@ def _slide_integrand(lv, e, beta, w):
     return beta * y * y * total
 
 
-def _slide_levels(lv, beta, eb):
-    """e in [eb, 0] where -beta dV(e) equals each level (bisection; V monotone there), ascending."""
-    G_b = -beta * lv.dV(eb)
-    target = np.minimum(CONTACT_SLIDE_LEVELS[None, :], G_b[:, None])
-    lo = np.repeat(eb[:, None], CONTACT_SLIDE_LEVELS.size, axis=1)
-    hi = np.zeros_like(lo)
-    for _ in range(64):
-        mid = 0.5 * (lo + hi)
-        below = -beta[:, None] * lv.dV(mid) > target  # too far downhill: move toward e = 0
-        lo = np.where(below, mid, lo)
-        hi = np.where(below, hi, mid)
-    e = 0.5 * (lo + hi)
-    e[:, 0] = 0.0
-    e = np.where(target >= G_b[:, None], eb[:, None], e)
-    return e[:, ::-1], G_b
-
-
 def _contact_log_deep_slide(lv, beta, eb, e_deep, w):
     """log int_{eb}^{e_deep} L de in v = ln(-e) (24 panels x 16 Gauss-Legendre nodes)."""
-    v_lo, v_hi = np.log(-e_deep), np.log(-eb)
-    edges = v_lo[:, None] + (v_hi - v_lo)[:, None] * np.linspace(0.0, 1.0, _SLIDE_PANELS + 1)
-    half = 0.5 * (edges[:, 1:] - edges[:, :-1])
-    v = ((0.5 * (edges[:, 1:] + edges[:, :-1]))[:, :, None] + half[:, :, None] * _GL16_T).reshape(eb.size, -1)
-    wt = (half[:, :, None] * _GL16_W).reshape(eb.size, -1)
-    e = -np.exp(v)
+    e, wt = log_spaced_nodes(eb, e_deep)
     L = _slide_integrand(lv, e, beta[:, None], w)
     return np.log(np.sum(L * (-e) * wt, axis=1))
 
@@ -277,7 +253,7 @@ def contact_log_mfpt_local(landscape, s, beta_c, absorb_at: float, ito: bool = F
     zero = np.zeros_like(x1)
     h1 = np.minimum(w1, gap) / 3.0
     h2 = np.minimum(w2, gap) / 3.0
-    past, G_b = _slide_levels(lv, beta, eb)
+    past, G_b = slide_level_points(lv.dV, beta, eb)
     segments = [
         past,
         graded_breaks(zero, emid, h1, toward_hi=False),
@@ -297,7 +273,7 @@ def contact_log_mfpt_local(landscape, s, beta_c, absorb_at: float, ito: bool = F
         return -log_beta - 2.0 * np.log(x1_ + e)
 
     log_T = log_mfpt(log_ps, log_D, segments, n_outer_segments=3)
-    deep = G_b > CONTACT_SLIDE_LEVELS[-1]
+    deep = G_b > SLIDE_LEVELS[-1]
     if np.any(deep):
         sub = Analysis(*(v[deep] for v in (an.coeffs, an.x1, an.x2, an.gap, an.barrier, an.k1, an.k2)))
         lvd = LocalV(landscape, sub)

@@ -136,8 +136,8 @@ def _reflect_point(coeffs, x2, u2, beta, width, x_wall: float) -> np.ndarray:
 
 
 #: G = beta (u1 - u) levels of the panel breakpoints past the barrier top
-_LEVELS = np.concatenate([0.5 * np.linspace(0.0, 3.2, 11) ** 2, np.arange(7.5, 100.1, 2.5)])
-_DEEP = _LEVELS[-1]
+SLIDE_LEVELS = np.concatenate([0.5 * np.linspace(0.0, 3.2, 11) ** 2, np.arange(7.5, 100.1, 2.5)])
+_DEEP = SLIDE_LEVELS[-1]
 _GL32_T, _GL32_W = np.polynomial.legendre.leggauss(32)
 
 
@@ -153,9 +153,9 @@ def _levels_to_x(c, beta, u1, b, x1):
     """x in [b, x1] where beta (u1 - u(x)) equals each level (bisection; u monotone)."""
     cc = c[:, None, :]
     G_b = beta * (u1 - reduced_energy(c, b))
-    target = np.minimum(_LEVELS[None, :], G_b[:, None])
-    lo = np.repeat(b[:, None], _LEVELS.size, axis=1)
-    hi = np.repeat(x1[:, None], _LEVELS.size, axis=1)
+    target = np.minimum(SLIDE_LEVELS[None, :], G_b[:, None])
+    lo = np.repeat(b[:, None], SLIDE_LEVELS.size, axis=1)
+    hi = np.repeat(x1[:, None], SLIDE_LEVELS.size, axis=1)
     for _ in range(64):
         mid = 0.5 * (lo + hi)
         G = beta[:, None] * (u1[:, None] - reduced_energy(cc, mid))
@@ -260,15 +260,17 @@ _DEEP_PANELS = 24
 _GL16_T, _GL16_W = np.polynomial.legendre.leggauss(16)
 
 
-def _near_levels(loc, beta, eb):
-    """e in [eb, 0] where -beta (u(x1 + e) - u1) equals each level (bisection), ascending."""
-    G_b = -beta * loc.energy(eb)
-    target = np.minimum(_LEVELS[None, :], G_b[:, None])
-    lo = np.repeat(eb[:, None], _LEVELS.size, axis=1)
+def slide_level_points(energy, beta, eb, levels=SLIDE_LEVELS):
+    """e in [eb, 0] where -beta energy(e) equals each level (bisection; `energy`, the energy
+    above the barrier top in e = x - x1, falls monotonically there), ascending; and
+    G_b = -beta energy(eb).  Shared by `mfpt` and `mfpt_contact` (its V) near Pc."""
+    G_b = -beta * energy(eb)
+    target = np.minimum(levels[None, :], G_b[:, None])
+    lo = np.repeat(eb[:, None], levels.size, axis=1)
     hi = np.zeros_like(lo)
     for _ in range(64):
         mid = 0.5 * (lo + hi)
-        below = -beta[:, None] * loc.energy(mid) > target  # too far downhill: move toward e = 0
+        below = -beta[:, None] * energy(mid) > target  # too far downhill: move toward e = 0
         lo = np.where(below, mid, lo)
         hi = np.where(below, hi, mid)
     e = 0.5 * (lo + hi)
@@ -277,15 +279,21 @@ def _near_levels(loc, beta, eb):
     return e[:, ::-1], G_b
 
 
-def _near_deep_slide(loc, c, beta, eb, e_deep):
-    """log int_{eb}^{e_deep} L de (the Laplace series of `_log_deep_slide`) in v = ln(-e):
-    near Pc 1/u' varies by up to (x1 / (x2 - x1))^2 ~ 1/(1 - P/Pc) over the slide."""
+def log_spaced_nodes(eb, e_deep):
+    """Nodes e and weights (in v = ln(-e)) of 24 panels x 16 Gauss-Legendre points on
+    [eb, e_deep] < 0, per row: the deep slide past the panels, where 1/u' varies like 1/e."""
     v_lo, v_hi = np.log(-e_deep), np.log(-eb)
     edges = v_lo[:, None] + (v_hi - v_lo)[:, None] * np.linspace(0.0, 1.0, _DEEP_PANELS + 1)
     half = 0.5 * (edges[:, 1:] - edges[:, :-1])
     v = ((0.5 * (edges[:, 1:] + edges[:, :-1]))[:, :, None] + half[:, :, None] * _GL16_T).reshape(eb.size, -1)
     w = (half[:, :, None] * _GL16_W).reshape(eb.size, -1)
-    e = -np.exp(v)
+    return -np.exp(v), w
+
+
+def _near_deep_slide(loc, c, beta, eb, e_deep):
+    """log int_{eb}^{e_deep} L de (the Laplace series of `_log_deep_slide`) in v = ln(-e):
+    near Pc 1/u' varies by up to (x1 / (x2 - x1))^2 ~ 1/(1 - P/Pc) over the slide."""
+    e, w = log_spaced_nodes(eb, e_deep)
     y = loc.x1[:, None] + e
     cc = c[:, None, :]
     d1 = loc.force(e)
@@ -321,7 +329,7 @@ def _log_mfpt_near_pc(landscape, s, an, beta, absorb_at: float) -> np.ndarray:
     emid = 0.5 * gap
     h1 = np.minimum(w1, gap) / 3.0
     h2 = np.minimum(w2, gap) / 3.0
-    past, G_b = _near_levels(loc, beta, eb)
+    past, G_b = slide_level_points(loc.energy, beta, eb)
     segments = [
         past,
         graded_breaks(zero, emid, h1, toward_hi=False),

@@ -194,6 +194,11 @@ def info(path):
         t = res.tables[m]
         done = t["done"].astype(bool)
         line = f"method    {m:<18} {int(done.sum())}/{done.size} rows done"
+        if "status" in t:  # rows that raised alone: stored, counted as done, but carry no rate
+            failed = t["status"] == b"error"
+            if failed.any():
+                line += f" ({int(failed.sum())} failed: status = error, reason in the error column)"
+                done = done & ~failed
         if "log_rate" in t and done.any():
             lr = t["log_rate"][done]
             line += f"; ln(rate/s^-1) in [{lr.min():.4g}, {lr.max():.4g}]"

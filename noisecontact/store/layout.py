@@ -70,6 +70,34 @@ def name_max(directory) -> int:
         return NAME_MAX
 
 
+def check_output_path(out, config_path=None) -> None:
+    """InputError (one line) if `out` cannot be a results file: the config itself, a name
+    longer than the file system allows, a folder that is a file.  Used by `sweep` and `merge`."""
+    out = Path(out)
+    if out.name in ("", ".", ".."):
+        raise InputError(f"{out}: not a file name")
+    parent = out.parent
+    probe = parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        raise InputError(f"{out}: its folder {probe} is a file, not a folder")
+    limit = name_max(probe if probe.is_dir() else ".")
+    size = len(os.fsencode(out.name))
+    if size > limit:
+        raise InputError(f"{out.name[:40]}...: output name is {size} bytes; the file system allows at most {limit}")
+    if config_path is not None:
+        cfg = Path(config_path)
+        same = out.resolve() == cfg.resolve()
+        if not same and out.exists() and cfg.exists():
+            try:
+                same = os.path.samefile(out, cfg)
+            except OSError:
+                pass
+        if same:
+            raise InputError(f"{out}: is the config file itself; choose another output (-o)")
+
+
 def _internal_stem(path: Path) -> str:
     name = path.name
     if len(name.encode()) <= _LONG_NAME:

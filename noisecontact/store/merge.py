@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, RunError
-from .layout import (MethodData, disk_error, fill_value, merge_column_dtype, not_ours, partial_path, publish,
-                     string_array, write_results)
+from .layout import (MethodData, check_output_path, disk_error, fill_value, merge_column_dtype, not_ours,
+                     partial_path, publish, string_array, write_results)
 from .reader import decode_attr, describe_rows, open_results_file
 
 _NON_RAGGED = {"grid", "results", "shard", "merge"}
@@ -52,6 +52,7 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
     parts = [Path(p) for p in parts]
     if not parts:
         raise InputError("merge: give at least one part")
+    check_output_path(out)
     if out.exists() and not overwrite:
         raise InputError(f"{out} exists; pass --overwrite to replace it")
     if out.exists() and not_ours(out):

@@ -25,7 +25,8 @@ from ..methods import MethodResult, get_method
 from ..methods.dispatch import grid_columns, method_cost, run_method
 from ..store import ResultsWriter, has_partial, journal_path, open_results_file, partial_path
 from ..store import Journal
-from ..store.layout import STATUS_ERROR, STATUS_OK, disk_error, fill_value, merge_column_dtype, name_max, not_ours
+from ..store.layout import (STATUS_ERROR, STATUS_OK, check_output_path, disk_error, fill_value, merge_column_dtype,
+                             not_ours)
 from .executors import make_pool
 from .progress import Progress, unit_costs
 from .shard import assignment_sha256, shard_rows
@@ -174,34 +175,6 @@ def check_output(out, config, shard=None, *, overwrite: bool = False, resume: bo
         where = journal_path(out) if journal_path(out).exists() else partial_path(out)
         raise InputError(f"{where} holds an interrupted run; pass --resume to continue it or --overwrite to discard it")
     return None
-
-
-def check_output_path(out, config_path=None) -> None:
-    """InputError (one line) if `out` cannot be a results file: the config itself, a name
-    longer than the file system allows, a folder that is a file."""
-    out = Path(out)
-    if out.name in ("", ".", ".."):
-        raise InputError(f"{out}: not a file name")
-    parent = out.parent
-    probe = parent
-    while not probe.exists() and probe != probe.parent:
-        probe = probe.parent
-    if probe.exists() and not probe.is_dir():
-        raise InputError(f"{out}: its folder {probe} is a file, not a folder")
-    limit = name_max(probe if probe.is_dir() else ".")
-    size = len(os.fsencode(out.name))
-    if size > limit:
-        raise InputError(f"{out.name[:40]}...: output name is {size} bytes; the file system allows at most {limit}")
-    if config_path is not None:
-        cfg = Path(config_path)
-        same = out.resolve() == cfg.resolve()
-        if not same and out.exists() and cfg.exists():
-            try:
-                same = os.path.samefile(out, cfg)
-            except OSError:
-                pass
-        if same:
-            raise InputError(f"{out}: is the config file itself; choose another output (-o)")
 
 
 def _already_complete(out, config, shard) -> None:

@@ -270,6 +270,10 @@ def test_failing_row_fails_alone_others_bit_identical(work, ref, max_batch, caps
             assert v[5] == t0[col][5], col  # a failed row still knows where it sits in the grid
         elif v.dtype.kind == "f":
             assert np.isnan(v[5]), col
+    if max_batch is None:  # `info` counts the failed row and keeps it out of the rate range
+        r = cli_inproc(["info", "out.h5"], work, capsys, monkeypatch)
+        line = next(l for l in r.stdout.splitlines() if l.startswith("method    mfpt"))
+        assert "20/20 rows done (1 failed: status = error" in line and "nan" not in line, line
     with h5py.File(work / "out.h5") as f:  # status/error are in every method group, units ""
         for m in ("kramers", "mfpt"):
             assert f[f"results/{m}/status"].attrs["units"] == "" and f[f"results/{m}/error"].attrs["units"] == ""

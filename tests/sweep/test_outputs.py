@@ -134,6 +134,11 @@ def test_long_output_name_up_to_the_file_system_limit(work, ref, capsys, monkeyp
     too_long = "r" * 253 + ".h5"  # 256 bytes
     line = one_line_error(cli_inproc(["sweep", "c.yaml", "-o", too_long], work, capsys, monkeypatch))
     assert "output name is 256 bytes; the file system allows at most 255" in line
+    # merge checks its output name the same way (it used to call the part damaged)
+    line = one_line_error(cli_inproc(["merge", name, "-o", too_long], work, capsys, monkeypatch))
+    assert "output name is 256 bytes; the file system allows at most 255" in line
+    line = one_line_error(cli_inproc(["merge", name, "-o", name + "/x.h5"], work, capsys, monkeypatch))
+    assert "is a file, not a folder" in line
 
 
 def test_output_folder_is_a_file(work, capsys, monkeypatch):

@@ -110,6 +110,11 @@ def sweep(config_path, output, overwrite, resume, shard_text, max_batch, dry_run
         click.echo(f"grid     {len(grid)} rows = " + " x ".join(f"{c} {name}" for name, c in counts.items()))
         click.echo(f"         P/Pc in [{grid.reduced_load.min():.6g}, {grid.reduced_load.max():.6g}], "
                    f"K in [{grid.K.min():.6g}, {grid.K.max():.6g}] m^2/s^3")
+        if grid.loading_rate is not None:  # protocol: ramp (docs/ramps.md)
+            click.echo(f"ramp     from P0/Pc = {setup.s0:.6g} toward Pc at loading rates in "
+                       f"[{grid.loading_rate.min():.6g}, {grid.loading_rate.max():.6g}] N/s "
+                       f"(x tau0/|Pc| in [{setup.reduced_rate(grid.loading_rate).min():.4g}, "
+                       f"{setup.reduced_rate(grid.loading_rate).max():.4g}]); rate method {setup.rate_method}")
         if grid.tau_L is not None:
             d = np.asarray(setup.damping_values, dtype=float)
             key = "omega_b*tau_L" if setup.damping_kind == "omega_b_tau" else "tau_L (s)"
@@ -185,6 +190,10 @@ def info(path):
     g = res.grid
     click.echo(f"grid      {len(g['K'])} rows; reduced load in [{g['reduced_load'].min():.6g}, "
                f"{g['reduced_load'].max():.6g}], K in [{g['K'].min():.6g}, {g['K'].max():.6g}] m^2/s^3")
+    if "loading_rate" in g:  # protocol: ramp (docs/ramps.md): reduced_load is the start load
+        click.echo(f"ramp      loading rates in [{g['loading_rate'].min():.6g}, {g['loading_rate'].max():.6g}] N/s "
+                   f"from P0 = {res.grid_attrs.get('start_load', float('nan')):.6g} N toward Pc; "
+                   f"ramp.rate_method {res.grid_attrs.get('rate_method', '?')}")
     if res.has_damping:
         shape = res.shape()
         click.echo(f"damping   axis sweep.damping.{res.grid_attrs.get('damping_key', '?')}: "
@@ -202,6 +211,9 @@ def info(path):
         if "log_rate" in t and done.any():
             lr = t["log_rate"][done]
             line += f"; ln(rate/s^-1) in [{lr.min():.4g}, {lr.max():.4g}]"
+        if "mean_rupture_load" in t and done.any():
+            mr = t["mean_rupture_load"][done]
+            line += f"; mean rupture load in [{mr.min():.4g}, {mr.max():.4g}] N"
         if "damping_ratio" in t and done.any():
             line += f"; omega_b*tau_L in [{t['damping_ratio'][done].min():.3g}, {t['damping_ratio'][done].max():.3g}]"
         click.echo(line)

@@ -272,7 +272,10 @@ def collapse(input_path, method, model, prefactor, divide_by_load, fix, free, co
               help="Turnover figure: only the panels of this noise value (counted from 0).")
 def plot(results_path, out_dir, methods, load_index, noise_index):
     """Arrhenius plots of every method of a results file, side by side; with a damping axis
-    also the turnover figure (rate / rate_TST against omega_b tau_L, <name>_turnover.png)."""
+    also the turnover figure (rate / rate_TST against omega_b tau_L, <name>_turnover.png);
+    for a `protocol: ramp` file the dynamic-loading figure instead (<name>_ramp.png: mean and
+    most probable rupture load against ln(loading rate), rupture-load histograms and exact
+    densities)."""
     from .plotting import plot_methods, plot_turnover
     from .store import read_results
 
@@ -291,6 +294,11 @@ def plot(results_path, out_dir, methods, load_index, noise_index):
         for name, v, n in (("--load-index", load_index, shape["load"]), ("--noise-index", noise_index, shape["noise"])):
             if v is not None and v >= n:
                 raise InputError(f"{name} {v}: the file has {n} values (0..{n - 1})")
+    if res.grid_attrs.get("protocol") == "ramp":  # the dynamic-loading figure (docs/ramps.md)
+        from .plotting import plot_ramp
+
+        click.echo(f"wrote {plot_ramp(res, out / f'{Path(results_path).stem}_ramp.png', list(methods) or None)}")
+        return
     path = plot_methods(res, out / f"{Path(results_path).stem}_arrhenius.png", methods=list(methods) or None)
     click.echo(f"wrote {path}")
     if res.has_damping:

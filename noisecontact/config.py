@@ -28,8 +28,9 @@ from .rows import TaskRows
 
 
 def _contact_system():
-    from .systems.contact import CONTACT_KEYS, parse_contact_system
-    return parse_contact_system, CONTACT_KEYS
+    from .systems.contact import CONTACT_KEYS
+    from .systems.ramp import parse_contact_protocol  # clamp (systems/contact.py) or ramp
+    return parse_contact_protocol, CONTACT_KEYS
 
 
 def _rolling_system():
@@ -67,7 +68,13 @@ SECTIONS: dict[str, Callable[[], Callable]] = {
     "ams": _ams_section,
 }
 
-CORE_KEYS = {"name", "system", "method", "seed"}
+CORE_KEYS = {"name", "system", "method", "seed", "protocol"}
+#: load protocols (top-level `protocol:`): clamp = a constant load per row (the default),
+#: ramp = the load moves toward Pc at a constant loading rate (systems/ramp.py, docs/ramps.md)
+PROTOCOLS = ("clamp", "ramp")
+#: what an error about a method's protocol suggests
+PROTOCOL_HINTS = {"clamp": "; under a constant load use the rate methods (mfpt, kramers, langevin, ...)",
+                  "ramp": "; under a ramp use ramp_exact or langevin (docs/ramps.md)"}
 
 
 @dataclass(frozen=True)
@@ -111,6 +118,9 @@ def parse_config(text: str) -> Config:
         raise ConfigError("name", f"expected a string, got {describe_value(name)}")
     seed = read_int(raw.get("seed", 0), "seed", low=0, high=2**63 - 1)
 
+    protocol = read_choice(raw.get("protocol", "clamp"), "protocol", PROTOCOLS)
+    if protocol != "clamp" and system != "contact":
+        raise ConfigError("protocol", f"protocol: {protocol} applies to system: contact only, not {system!r}")
     method_raw = raw["method"]
     names = [method_raw] if isinstance(method_raw, str) else method_raw
     if not isinstance(names, list) or not names:
@@ -122,6 +132,9 @@ def parse_config(text: str) -> Config:
         meth = get_method(m)
         if system not in meth.systems:
             raise ConfigError(path, f"method '{m}' does not apply to system '{system}' (it serves: {', '.join(meth.systems)})")
+        if protocol not in meth.protocols:
+            raise ConfigError(path, f"method '{m}' does not apply with protocol: {protocol} (it serves protocol: "
+                                    f"{', '.join(meth.protocols)}){PROTOCOL_HINTS[protocol]}")
         if m in methods:
             raise ConfigError(path, f"method '{m}' is listed twice")
         methods.append(m)

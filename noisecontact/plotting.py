@@ -319,3 +319,85 @@ def plot_turnover(results, path, methods=None, load_index=None, noise_index=None
         axes[k // ncol, k % ncol].set_visible(False)
     fig.suptitle(f"{results.path.name}: Kramers turnover (rate over the transition-state rate)", fontsize=10)
     return _save(fig, path)
+
+
+def plot_ramp(results, path, methods=None) -> Path:
+    """The dynamic-loading figure of a `protocol: ramp` file (docs/ramps.md): the mean (filled)
+    and most probable (open) rupture load |P| against ln(loading rate) at each noise, exact
+    methods as lines and stochastic ones with their standard errors; below, per loading rate
+    (columns) and noise (rows), the histogram of the rupture loads of each stochastic method
+    (`/rupture_loads/<method>/<row>`, the pulls that reached Pc left out and counted in the
+    legend) with ramp_exact's density (`/rupture_load_density/ramp_exact/<row>`)."""
+    from .store import read_ragged
+
+    path = check_png_path(path)
+    methods = [m for m in (methods or results.methods) if "mean_rupture_load" in results.table(m)]
+    if not methods:
+        raise InputError(f"{results.path}: no ramp method (mean_rupture_load column) to plot")
+    t0 = results.table(methods[0])
+    n_rate = int(np.max(t0["load_index"])) + 1
+    n_noise = int(np.max(t0["noise_index"])) + 1
+    shown = list(range(n_rate)) if n_rate <= 6 else list(np.linspace(0, n_rate - 1, 6).round().astype(int))
+    noises = list(range(n_noise)) if n_noise <= 4 else list(np.linspace(0, n_noise - 1, 4).round().astype(int))
+    fig = plt.figure(figsize=(max(9.0, 2.3 * len(shown)), 4.0 + 2.0 * len(noises)), layout="constrained")
+    gs = fig.add_gridspec(1 + len(noises), len(shown), height_ratios=[2.2] + [1.0] * len(noises))
+    ax = fig.add_subplot(gs[0, :])
+    cols = _colors(n_noise)
+    markers = {"ramp_exact": None}
+    for mi, m in enumerate(methods):
+        t = results.table(m)
+        done = t.get("done", np.ones_like(t["K"])).astype(bool)
+        for k in range(n_noise):
+            sel = done & (t["noise_index"] == k)
+            if not sel.any():
+                continue
+            o = np.argsort(t["loading_rate"][sel])
+            x = np.log(t["loading_rate"][sel][o])
+            mean, mode = -t["mean_rupture_load"][sel][o], -t["mode_rupture_load"][sel][o]
+            nv = t["noise_value"][sel][0] if "noise_value" in t else t["K"][sel][0]
+            lab = f"{m}, {results.grid_attrs.get('noise_key', 'K')} = {nv:.3g}"
+            if m in markers:
+                ax.plot(x, mean, "-", color=cols[k], lw=1.2, label=f"{lab}: mean")
+                ax.plot(x, mode, "--", color=cols[k], lw=1.0, label=f"{lab}: most probable")
+            else:
+                se = t.get("mean_rupture_load_stderr")
+                sm = t.get("mode_rupture_load_stderr")
+                ax.errorbar(x, mean, yerr=None if se is None else se[sel][o], fmt="os^dv"[mi % 5], ms=4,
+                            color=cols[k], lw=0, elinewidth=0.8, label=f"{lab}: mean")
+                ax.errorbar(x, mode, yerr=None if sm is None else np.nan_to_num(sm[sel][o]), fmt="os^dv"[mi % 5],
+                            ms=4, mfc="none", color=cols[k], lw=0, elinewidth=0.6, label=f"{lab}: most probable")
+    ax.set_xlabel("ln(loading rate / N s$^{-1}$)")
+    ax.set_ylabel("rupture load |P| (N)")
+    Pc = results.constants.get("Pc")
+    if Pc is not None:
+        ax.axhline(-Pc, color="k", lw=0.6, ls=":")
+    ax.legend(fontsize=6, ncol=2)
+    stoch = [m for m in methods if m != "ramp_exact"]
+    for r, k in enumerate(noises):
+        for c, i in enumerate(shown):
+            axh = fig.add_subplot(gs[1 + r, c])
+            row = int(np.flatnonzero((t0["load_index"] == i) & (t0["noise_index"] == k))[0])
+            for m in stoch:
+                ev = read_ragged(results.path, "rupture_loads", m, row)
+                if ev is None or ev.size == 0:
+                    continue
+                cont = -ev["rupture_load"][~ev["at_Pc"]]
+                if cont.size:
+                    w = np.full(cont.size, 1.0 / ev.size)
+                    bins = min(40, max(8, int(np.sqrt(cont.size))))
+                    cnt, edges = np.histogram(cont, bins=bins, weights=w)
+                    axh.stairs(cnt / np.diff(edges), edges, fill=True, alpha=0.4,
+                               label=f"{m} ({int(ev['at_Pc'].sum())}/{ev.size} at Pc)")
+            if "ramp_exact" in methods:
+                d = read_ragged(results.path, "rupture_load_density", "ramp_exact", row)
+                if d is not None and d.size:
+                    axh.plot(-d["rupture_load"], d["density"], "k-", lw=1.0, label="ramp_exact")
+            rate = t0["loading_rate"][row]
+            axh.set_title(f"r = {rate:.3g} N/s", fontsize=7)
+            axh.tick_params(labelsize=6)
+            if c == 0:
+                nv = t0["noise_value"][row] if "noise_value" in t0 else t0["K"][row]
+                axh.set_ylabel(f"{results.grid_attrs.get('noise_key', 'K')} = {nv:.3g}\ndensity (1/N)", fontsize=7)
+            axh.legend(fontsize=5)
+    fig.suptitle(f"{results.path.name}: rupture load against ln(loading rate), and its distributions", fontsize=10)
+    return _save(fig, path)

@@ -34,6 +34,9 @@ class TaskRows:
     load_index: np.ndarray | None = None
     noise_index: np.ndarray | None = None
     damping_index: np.ndarray | None = None
+    #: protocol: ramp (systems/ramp.py): the loading rate |dP/dt| of each row (N/s); `load`
+    #: and `reduced_load` are then the ramp's start load, and `load_index` indexes the rates
+    loading_rate: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.index.size)
@@ -65,6 +68,7 @@ def grid_indices(n_load: int, n_damping: int, n_noise: int) -> tuple[np.ndarray,
 
 
 #: units of the grid columns every method group carries (`noise_value`'s: NOISE_UNITS)
-GRID_COLUMN_UNITS = {"load_index": "1", "damping_index": "1", "noise_index": "1", "tau_L": "s"}
+GRID_COLUMN_UNITS = {"load_index": "1", "damping_index": "1", "noise_index": "1", "tau_L": "s",
+                     "loading_rate": "N/s"}
 #: units of the configured noise value, by noise key (sweep.noise.<key>)
 NOISE_UNITS = {"K": "m^2/s^3", "inv_K": "s^3/m^2", "barrier_over_kT": "1"}

@@ -30,7 +30,7 @@ from .langevin.rng import normal as _rng_normal
 from .langevin.rng import normal_block as _rng_normal_block
 
 __all__ = ["SPHERE", "FLAT", "CONE", "GEOMETRIES", "PARTICLE", "ROLLING", "Verbatim", "flow",
-           "config_yaml", "build_config", "fibrils_yaml", "rolling_yaml",
+           "config_yaml", "build_config", "ramp_yaml", "fibrils_yaml", "rolling_yaml",
            "nested_quad_log_mfpt", "direct_log_J", "fill_normals", "fill_normals_block"]
 
 #: the paper's sphere (R = 100 um, E* = 1 MPa, W = 40 mJ/m^2) and the flat punch and cone
@@ -121,6 +121,18 @@ def build_config(geometry: str = "sphere", **kw):
     from .config import parse_config
 
     return parse_config(config_yaml(geometry, **kw))
+
+
+def ramp_yaml(geometry: str = "sphere", *, rates=(1.0e-4,), rate_key: str = "reduced", start=None,
+              rate_method=None, noise=None, method=("ramp_exact",), **kw) -> str:
+    """A `protocol: ramp` config (docs/ramps.md): `config_yaml` with sweep.loading_rate
+    {rate_key: rates} in place of sweep.load and a `ramp` section (start: a mapping such as
+    {"reduced": 0.2}; rate_method: a ramp.rate_method name; None leaves a key out)."""
+    ramp = {"start": start, "rate_method": rate_method}
+    text = config_yaml(geometry, method=method, noise=noise, **kw)
+    text = text.replace("sweep: {load: {reduced: [0.5]}, ", f"sweep: {{loading_rate: {flow({rate_key: list(rates)})}, ")
+    extra = f"ramp: {flow(ramp)}\n" if any(v is not None for v in ramp.values()) else ""
+    return "protocol: ramp\n" + extra + text
 
 
 def fibrils_yaml(geometry: str = "sphere", *, fibrils: dict | None = None, method=("fibrils_meanfield",),

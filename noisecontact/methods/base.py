@@ -67,6 +67,8 @@ class Method:
     sections: tuple[str, ...] = ()
     #: extra lines for `sweep --dry-run` (e.g. auto's per-row choice), or None
     dry_run_lines: Callable[["Config", TaskRows], list[str]] | None = None
+    #: load protocols it serves (top-level `protocol:`; "ramp": docs/ramps.md)
+    protocols: tuple[str, ...] = ("clamp",)
 
 
 def stack_row_values(per_row: list[dict], names, *, ints=(), strings=()) -> dict[str, np.ndarray]:

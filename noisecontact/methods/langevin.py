@@ -11,6 +11,7 @@ from ..langevin.models import build_problem, choose_dt
 from ..rates.common import contact_scales, rate_columns
 from .ams import AMS_COLUMNS, ams_cost, run_ams
 from .base import COMMON_COLUMNS, Method, MethodResult, stack_row_values
+from .ramp import RAMP_LANGEVIN_COLUMNS
 
 LANGEVIN_EXTRA_COLUMNS = {
     "n_events": "1",
@@ -33,11 +34,16 @@ LANGEVIN_EXTRA_COLUMNS = {
 }
 # with `rare_events: ams` the langevin group holds the AMS columns instead (units from there)
 LANGEVIN_COLUMNS = {**COMMON_COLUMNS, **LANGEVIN_EXTRA_COLUMNS, **AMS_COLUMNS}
+# with protocol: ramp the group holds the ramp columns (methods/ramp.py, docs/ramps.md)
+LANGEVIN_COLUMNS.update({k: v for k, v in RAMP_LANGEVIN_COLUMNS.items() if k not in LANGEVIN_COLUMNS})
 _INT = ("n_events", "n_censored", "n_trajectories", "n_steps")
 
 
 def run_langevin(config, rows) -> MethodResult:
     setup = config.setup
+    if setup.protocol == "ramp":  # one rupture load per pull (methods/ramp.py, docs/ramps.md)
+        from .ramp import run_ramp_langevin
+        return run_ramp_langevin(config, rows)
     opts = config.section("langevin")
     if opts.rare_events == "ams":  # rare-event splitting on the same steppers
         return run_ams(config, rows)
@@ -73,6 +79,9 @@ def run_langevin(config, rows) -> MethodResult:
 def langevin_cost(config, rows):
     """Rough CPU seconds per row: steps to the target at the measured kernel speeds
     (`LangevinModel.steps_per_cpu_s`)."""
+    if config.setup.protocol == "ramp":
+        from .ramp import ramp_langevin_cost
+        return ramp_langevin_cost(config, rows)
     opts = config.section("langevin")
     if opts.rare_events == "ams":
         return ams_cost(config, rows)
@@ -89,6 +98,6 @@ def langevin_cost(config, rows):
 
 
 LANGEVIN = Method("langevin", run_langevin, LANGEVIN_COLUMNS, stochastic=True, batch_size=1, cost=langevin_cost,
-                  sections=("langevin",),
+                  sections=("langevin",), protocols=("clamp", "ramp"),
                   description="Langevin first-passage ensembles (overdamped, underdamped BAOAB, "
                               "contact A4, contact_overdamped), censored-MLE rate with exact CI")

@@ -58,6 +58,11 @@ def _auto() -> Method:
     return AUTO
 
 
+def _ramp_exact() -> Method:
+    from .ramp import RAMP_EXACT
+    return RAMP_EXACT
+
+
 def _drift_exact() -> Method:
     from .rolling import DRIFT_EXACT
     return DRIFT_EXACT
@@ -89,6 +94,7 @@ METHODS: dict[str, Callable[[], Method]] = {
     "langevin": _langevin,
     "ams": _ams,
     "auto": _auto,
+    "ramp_exact": _ramp_exact,
     "drift_exact": _drift_exact,
     "rolling_langevin": _rolling_langevin,
     "fibrils_meanfield": _fibrils_meanfield,

@@ -11,7 +11,8 @@ Layout (format_version 1; docs/results.md documents it, docs/cluster.md the shar
                                   n_missing
     /grid/                 load, reduced_load, K [, tau_L with a damping axis] (the full grid, fixed
                            order); attrs load_name, noise_key, noise_units, n_load, n_damping,
-                           n_noise [, damping_key]
+                           n_noise [, damping_key]; protocol: ramp adds loading_rate (N/s) and
+                           attrs protocol, loading_rate_key, start_load (load: the start load)
     /shard/rows            (shard files) the grid rows this shard owns
     /merge/missing_rows    (files merged with --allow-partial) rows no part had
     /results/              attrs: geometry constants (Pc, U_b, a0, m, tau_L, ...)
@@ -19,6 +20,7 @@ Layout (format_version 1; docs/results.md documents it, docs/cluster.md the shar
                            `done` (uint8): 1 where the row was computed; the grid columns
                            load_index, noise_index, noise_value [, damping_index, tau_L]
     /<ragged>/<method>/<row>  e.g. /waiting_times/langevin/17: structured array per row
+                           (ramps: /rupture_loads/langevin/<row>, /rupture_load_density/ramp_exact/<row>)
 
 Write discipline.  HDF5 is not safe against `kill -9` during a metadata write, so a
 running sweep keeps nothing in HDF5: each finished work unit is committed as a
@@ -160,7 +162,9 @@ def not_ours(path) -> str:
 
 
 #: units of the fields of ragged per-row arrays (their `units` attribute lists each field)
-RAGGED_FIELD_UNITS = {"t": "s", "time": "s", "censored": "1"}
+RAGGED_FIELD_UNITS = {"t": "s", "time": "s", "censored": "1",
+                      # protocol: ramp (docs/ramps.md): /rupture_loads and /rupture_load_density
+                      "rupture_load": "N", "at_Pc": "1", "density": "1/N"}
 
 
 def ragged_units(dtype: np.dtype) -> str:
@@ -178,7 +182,12 @@ def grid_datasets(grid, setup, system: str) -> tuple[dict, dict]:
     attrs = {"load_name": "F" if system == "rolling" else "P"}
     if grid.tau_L is not None:
         data["tau_L"] = (grid.tau_L, "s")
+    if getattr(grid, "loading_rate", None) is not None:  # protocol: ramp (load, reduced_load: the start)
+        data["loading_rate"] = (grid.loading_rate, "N/s")
     base = getattr(setup, "contact", setup)
+    if getattr(base, "protocol", "clamp") != "clamp":
+        attrs["protocol"] = base.protocol
+        attrs.update(base.protocol_attrs())
     kind = getattr(base, "noise_kind", None)
     if kind is not None:
         attrs["noise_key"] = kind

@@ -15,7 +15,7 @@ from ..readers import check_keys, noise_to_K, read_choice, read_float, read_one_
 from ..rows import TaskRows, check_grid_size, grid_indices
 
 #: top-level config keys this system owns
-CONTACT_KEYS = frozenset({"contact", "particle", "absorb_at", "sweep"})
+CONTACT_KEYS = frozenset({"contact", "particle", "absorb_at", "sweep", "ramp"})
 
 # Validated ranges (closed; docs/config.md, "Allowed ranges").  Wide enough for any soft or hard
 # adhesive contact, narrow enough that every SI scale (Pc, U_b, a2(0), tau0 = gamma a2(0)^2 / U_b)
@@ -58,6 +58,8 @@ class ContactSetup:
     damping_values: tuple = ()
 
     system = "contact"
+    #: the load protocol (a constant load; systems/ramp.py's RampSetup says "ramp")
+    protocol = "clamp"
 
     def kT_eff(self, K):
         """Effective temperature m K tau_L / 2 (eq. 2; docs/physics.md, "Noise and effective temperature"), J."""
@@ -136,7 +138,9 @@ class ContactSetup:
         return out
 
 
-def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
+def parse_contact_particle(raw: Mapping):
+    """(landscape, m, tau_L, absorb_at) from the `contact`, `particle` and `absorb_at` keys
+    (tau_L None with a sweep.damping axis); shared by the clamp and ramp protocols."""
     contact = raw.get("contact")
     if contact is None:
         raise ConfigError("contact", "required section is missing (geometry, E_star, W, ...)")
@@ -173,6 +177,17 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
     absorb_at = 0.5 if "absorb_at" not in raw else read_float(
         raw["absorb_at"], "absorb_at", low=0, high=1, high_open=False)
 
+    return landscape, m, tau_L, absorb_at
+
+
+def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
+    if "ramp" in raw and raw.get("protocol", "clamp") != "ramp":
+        raise ConfigError("ramp", "the ramp section applies with protocol: ramp only (add protocol: ramp, "
+                                  "or remove the section)")
+    landscape, m, tau_L, absorb_at = parse_contact_particle(raw)
+    Pc = landscape.critical_load
+    sweep = raw.get("sweep")
+    has_damping = isinstance(sweep, Mapping) and "damping" in sweep
     if sweep is None:
         raise ConfigError("sweep", "required section is missing (load, noise)")
     check_keys(sweep, "sweep", {"load", "noise", "damping"}, required=("load", "noise"))

@@ -1,0 +1,261 @@
+"""`protocol: ramp` methods (docs/ramps.md): `ramp_exact`, the adiabatic rupture-load
+distribution on a constant-load rate method (`rates.ramp`), and the columns `langevin`
+writes under a ramp (`langevin.ramp`)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..rows import TaskRows
+from .base import Method, MethodResult
+
+#: the columns of every ramp method (units); signed loads are like P (negative, tensile)
+RAMP_COLUMNS = {
+    "loading_rate": "N/s",
+    "reduced_loading_rate": "1",
+    "K": "m^2/s^3",
+    "kT_eff": "J",
+    "start_load": "N",
+    "barrier_over_kT_start": "1",
+    "ramp_time": "s",
+    "mean_rupture_load": "N",
+    "std_rupture_load": "N",
+    "mode_rupture_load": "N",
+    "p_reach_Pc": "1",
+}
+RAMP_EXACT_COLUMNS = dict(RAMP_COLUMNS, log_p_reach_Pc="1", n_rate_evaluations="1")
+#: the ragged group of ramp_exact's densities: /rupture_load_density/ramp_exact/<row>
+DENSITY_GROUP = "rupture_load_density"
+
+
+def ramp_common_columns(setup, rows) -> dict:
+    """The grid-derived ramp columns (SI) of these rows."""
+    ls = setup.landscape
+    s0 = np.asarray(rows.reduced_load, dtype=float)
+    kT = setup.kT_eff(rows.K)
+    r = np.asarray(rows.loading_rate, dtype=float)
+    v = r / abs(ls.critical_load)
+    return {
+        "loading_rate": r,
+        "reduced_loading_rate": setup.reduced_rate(r),
+        "K": np.asarray(rows.K, dtype=float),
+        "kT_eff": kT,
+        "start_load": np.asarray(rows.load, dtype=float),
+        "barrier_over_kT_start": ls.energy_scale * ls.reduced_barrier(s0) / kT,
+        "ramp_time": (1.0 - s0) / v,
+    }
+
+
+def rate_method(name: str) -> Method:
+    """The clamp `Method` named by ramp.rate_method (systems.ramp.RAMP_RATE_METHODS)."""
+    if name == "mfpt":
+        from .mfpt import MFPT
+        return MFPT
+    if name == "mfpt_contact":
+        from .mfpt_contact import MFPT_CONTACT
+        return MFPT_CONTACT
+    if name == "mfpt_underdamped":
+        from .underdamped import MFPT_UNDERDAMPED
+        return MFPT_UNDERDAMPED
+    if name == "kramers":
+        from .kramers import KRAMERS
+        return KRAMERS
+    raise KeyError(name)
+
+
+def rate_log_function(config, rows, method_name: str):
+    """ln k(s) (1/s) at an (n, m) array of reduced loads, row i at rows' noise K[i], from the
+    clamp method `method_name` (its own `run`, so every rate is exactly that method's)."""
+    method = rate_method(method_name)
+    Pc = config.setup.landscape.critical_load
+    K = np.asarray(rows.K, dtype=float)
+
+    def log_rate(s):
+        s = np.asarray(s, dtype=float)
+        n, m = s.shape
+        flat = s.ravel()
+        sub = TaskRows(np.arange(flat.size), flat * Pc, flat, np.repeat(K, m))
+        return np.asarray(method.run(config, sub).columns["log_rate"], dtype=float).reshape(n, m)
+    return log_rate
+
+
+def run_ramp_exact(config, rows) -> MethodResult:
+    from ..rates.ramp import ramp_rupture
+
+    setup = config.setup
+    Pc = setup.landscape.critical_load
+    cols = ramp_common_columns(setup, rows)
+    v = cols["loading_rate"] / abs(Pc)
+    out = ramp_rupture(rate_log_function(config, rows, setup.rate_method), rows.reduced_load, v)
+    cols.update(mean_rupture_load=Pc * out["mean_s"], std_rupture_load=abs(Pc) * out["std_s"],
+                mode_rupture_load=Pc * out["mode_s"], p_reach_Pc=out["p_reach_Pc"],
+                log_p_reach_Pc=out["log_p_reach_Pc"],
+                n_rate_evaluations=np.asarray(out["n_rate_evaluations"], dtype=np.int64))
+    dens = []
+    for i in range(len(rows)):
+        arr = np.empty(out["density_s"].shape[1], dtype=[("rupture_load", "<f8"), ("density", "<f8")])
+        arr["rupture_load"] = Pc * out["density_s"][i]
+        with np.errstate(under="ignore"):
+            arr["density"] = np.exp(out["log_density_s"][i]) / abs(Pc)
+        dens.append(arr)
+    warnings = []
+    if setup.rate_method == "kramers":
+        warnings.append("ramp_exact: ramp.rate_method = kramers: eq. 2's prefactor vanishes at Pc "
+                        "(omega1 omega2 -> 0), so more contacts reach Pc than with the exact rates; "
+                        "for comparison only")
+    return MethodResult(cols, ragged={DENSITY_GROUP: dens}, warnings=warnings)
+
+
+def ramp_exact_cost(config, rows):
+    """CPU-s per row: the rate evaluations (PILOT + PANELS * ORDER) at the rate method's cost."""
+    from ..rates.ramp import ORDER, PANELS, PILOT
+    meth = rate_method(config.setup.rate_method)
+    n = PILOT + PANELS * ORDER
+    m = len(rows)
+    sub = TaskRows(np.arange(m), rows.load, rows.reduced_load, rows.K)
+    per = meth.cost(config, sub) if meth.cost is not None else np.full(m, 1e-3)
+    return np.asarray(per, dtype=float) * n + 0.05
+
+
+RAMP_EXACT = Method("ramp_exact", run_ramp_exact, RAMP_EXACT_COLUMNS, cost=ramp_exact_cost, batch_size=8,
+                    protocols=("ramp",), sections=("langevin",),
+                    description="adiabatic rupture-load distribution under a loading ramp: p(P) = k(P)/r "
+                                "exp(-int k/r dP) on ramp.rate_method, atom at Pc")
+
+
+def ramp_summary(loads_s, at_pc, Pc: float, seed_words, n_boot: int = 200) -> dict:
+    """Mean, std, mode and p_reach_Pc of sampled reduced rupture loads (atoms at s = 1 where
+    at_pc), in N, with standard errors: mean by sd / sqrt(n), std by the delta method
+    (sqrt((m4 - sd^4) / (4 n sd^2))), p_reach_Pc binomial, the mode (the maximum of a Gaussian
+    kernel density of the continuous part, Silverman's bandwidth) by a bootstrap of n_boot
+    resamples drawn from SeedSequence(seed_words) (deterministic)."""
+    s = np.asarray(loads_s, dtype=float)
+    at = np.asarray(at_pc, dtype=bool)
+    n = s.size
+    out = {}
+    if n == 0:
+        nan = math.nan
+        return dict(mean_rupture_load=nan, std_rupture_load=nan, mode_rupture_load=nan, p_reach_Pc=nan,
+                    mean_rupture_load_stderr=nan, std_rupture_load_stderr=nan,
+                    mode_rupture_load_stderr=nan, p_reach_Pc_stderr=nan)
+    m = float(s.mean())
+    d = s - m
+    sd = float(np.sqrt(np.mean(d * d) * n / max(n - 1, 1)))
+    m4 = float(np.mean(d**4))
+    out["mean_rupture_load"] = Pc * m
+    out["mean_rupture_load_stderr"] = abs(Pc) * sd / math.sqrt(n)
+    out["std_rupture_load"] = abs(Pc) * sd
+    out["std_rupture_load_stderr"] = (abs(Pc) * math.sqrt(max(m4 - sd**4, 0.0) / (4 * n)) / sd
+                                      if sd > 0 else math.nan)
+    p = float(at.mean())
+    out["p_reach_Pc"] = p
+    out["p_reach_Pc_stderr"] = math.sqrt(p * (1 - p) / n)
+    cont = s[~at]
+    mode = kde_mode(cont)
+    out["mode_rupture_load"] = Pc * mode if math.isfinite(mode) else (Pc if at.any() else math.nan)
+    if cont.size >= 10:
+        rng = np.random.default_rng(np.random.SeedSequence(list(seed_words)))
+        boots = np.array([kde_mode(cont[rng.integers(0, cont.size, cont.size)]) for _ in range(n_boot)])
+        boots = boots[np.isfinite(boots)]
+        out["mode_rupture_load_stderr"] = abs(Pc) * float(np.std(boots, ddof=1)) if boots.size > 1 else math.nan
+    else:
+        out["mode_rupture_load_stderr"] = math.nan
+    return out
+
+
+def kde_mode(x, points: int = 512) -> float:
+    """The maximum of a Gaussian kernel density estimate of x (Silverman's bandwidth), by a
+    binned estimate on `points` points refined by a parabola; NaN for fewer than 2 samples."""
+    x = np.asarray(x, dtype=float)
+    if x.size < 2:
+        return float(x[0]) if x.size == 1 else math.nan
+    sd = float(np.std(x, ddof=1))
+    iqr = float(np.subtract(*np.percentile(x, [75, 25])))
+    spread = min(sd, iqr / 1.34) if iqr > 0 else sd
+    if not spread > 0:
+        return float(x[0])
+    bw = 0.9 * spread * x.size ** (-0.2)
+    lo, hi = float(x.min()) - 3 * bw, float(x.max()) + 3 * bw
+    counts, edges = np.histogram(x, bins=points, range=(lo, hi))
+    dx = edges[1] - edges[0]
+    half = int(math.ceil(4 * bw / dx))
+    k = np.exp(-0.5 * (np.arange(-half, half + 1) * dx / bw) ** 2)
+    dens = np.convolve(counts, k, mode="same") if counts.size >= k.size else np.convolve(counts, k)[half:half + points]
+    j = int(np.argmax(dens))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    if 0 < j < points - 1:
+        y0, y1, y2 = dens[j - 1], dens[j], dens[j + 1]
+        den = y0 - 2 * y1 + y2
+        off = 0.5 * (y0 - y2) / den if den != 0 else 0.0
+        return float(centres[j] + np.clip(off, -1, 1) * dx)
+    return float(centres[j])
+
+
+#: `langevin` under a ramp: the ramp columns, their standard errors and the run's bookkeeping
+RAMP_LANGEVIN_COLUMNS = dict(RAMP_COLUMNS, mean_rupture_load_stderr="N", std_rupture_load_stderr="N",
+                             mode_rupture_load_stderr="N", p_reach_Pc_stderr="1", n_trajectories="1",
+                             n_at_Pc="1", dt="s", k_dt="1", n_steps="1", wall_time="s")
+#: the ragged group of the rupture events: /rupture_loads/<method>/<row> (layout agreed with
+#: fit-events: fields rupture_load f8 N signed like P, time f8 s since the ramp started,
+#: at_Pc bool = survived to Pc, i.e. mechanical rupture)
+EVENTS_GROUP = "rupture_loads"
+EVENT_DTYPE = np.dtype([("rupture_load", "<f8"), ("time", "<f8"), ("at_Pc", "?")])
+
+
+def run_ramp_langevin(config, rows) -> MethodResult:
+    """`method: langevin` under `protocol: ramp`: one rupture load per pull (langevin/ramp.py)."""
+    from .. import streams
+    from ..langevin.ramp import run_ramp_row
+
+    setup = config.setup
+    opts = config.section("langevin")
+    Pc = setup.landscape.critical_load
+    cols = ramp_common_columns(setup, rows)
+    per_row, events = [], []
+    for j in range(len(rows)):
+        i = int(rows.index[j])
+        r = run_ramp_row(setup, opts, config.seed, i, float(rows.reduced_load[j]), float(rows.K[j]),
+                         float(rows.loading_rate[j]))
+        summary = ramp_summary(r["s"], r["at_pc"], Pc, [streams.RAMP_LANGEVIN, i, 1 << 20, int(config.seed)])
+        summary.update(n_trajectories=r["n_trajectories"], n_at_Pc=int(r["at_pc"].sum()), dt=r["dt"],
+                       k_dt=r["k_dt"], n_steps=r["n_steps"], wall_time=r["wall_time"])
+        per_row.append(summary)
+        ev = np.empty(r["s"].size, dtype=EVENT_DTYPE)
+        ev["rupture_load"] = Pc * r["s"]
+        ev["time"] = r["t"]
+        ev["at_Pc"] = r["at_pc"]
+        events.append(ev)
+    for name in RAMP_LANGEVIN_COLUMNS:
+        if name in cols:
+            continue
+        vals = [p[name] for p in per_row]
+        cols[name] = np.array(vals, dtype=np.int64 if name in ("n_trajectories", "n_at_Pc", "n_steps") else float)
+    warnings = []
+    for j, p in enumerate(per_row):
+        if p["n_at_Pc"] > 0.5 * p["n_trajectories"]:
+            warnings.append(f"langevin: row {int(rows.index[j])}: {p['n_at_Pc']} of {p['n_trajectories']} pulls "
+                            "reached Pc (mechanical rupture); the ramp is fast against the escape")
+    return MethodResult(cols, ragged={EVENTS_GROUP: events}, warnings=warnings)
+
+
+def ramp_langevin_cost(config, rows):
+    """CPU-s per row: the pulls' steps if every pull reached Pc (an upper bound) at the kernel's
+    measured speed (RAMP_STEPS_PER_CPU_S)."""
+    from ..langevin.ramp import ramp_steps_estimate
+
+    opts = config.section("langevin")
+    out = np.empty(len(rows))
+    for j in range(len(rows)):
+        try:
+            out[j] = ramp_steps_estimate(config.setup, opts, float(rows.reduced_load[j]), float(rows.K[j]),
+                                         float(rows.loading_rate[j])) / RAMP_STEPS_PER_CPU_S
+        except Exception:  # noqa: BLE001 - a cost estimate must never fail a dry run
+            out[j] = 1.0
+    return out
+
+
+#: ramp kernel speed (trajectory-steps per CPU-s, overdamped Heun and underdamped BAOAB: one
+#: lane-step at a time, the coefficients and the absorbing point updated every step; measured
+#: 1.9-2.9e7 process-time steps per CPU-s on the shared 2-core machine at load ~20)
+RAMP_STEPS_PER_CPU_S = 2.5e7

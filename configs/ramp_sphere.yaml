@@ -4,7 +4,7 @@
 # distribution on the exact MFPT rates; langevin pulls 400 overdamped walkers per row with
 # the load moving every step.  At the fastest rate the ramp reaches Pc within ~10 relaxation
 # times of the well and the two part ways (docs/ramps.md).  `noisecontact plot` draws the
-# rupture load against ln(rate).  Takes ~1-3 minutes on 2 cores.
+# rupture load against ln(rate).  Takes ~40 s on 2 cores (plus the first run's numba compile).
 name: ramp-sphere
 protocol: ramp
 contact:

@@ -152,11 +152,11 @@ def ramp_summary(loads_s, at_pc, Pc: float, seed_words, n_boot: int = 200) -> di
     out["p_reach_Pc"] = p
     out["p_reach_Pc_stderr"] = math.sqrt(p * (1 - p) / n)
     cont = s[~at]
-    mode = kde_mode(cont)
+    mode = kde_mode(cont, upper=1.0)
     out["mode_rupture_load"] = Pc * mode if math.isfinite(mode) else (Pc if at.any() else math.nan)
     if cont.size >= 10:
         rng = np.random.default_rng(np.random.SeedSequence(list(seed_words)))
-        boots = np.array([kde_mode(cont[rng.integers(0, cont.size, cont.size)]) for _ in range(n_boot)])
+        boots = np.array([kde_mode(cont[rng.integers(0, cont.size, cont.size)], upper=1.0) for _ in range(n_boot)])
         boots = boots[np.isfinite(boots)]
         out["mode_rupture_load_stderr"] = abs(Pc) * float(np.std(boots, ddof=1)) if boots.size > 1 else math.nan
     else:
@@ -164,9 +164,12 @@ def ramp_summary(loads_s, at_pc, Pc: float, seed_words, n_boot: int = 200) -> di
     return out
 
 
-def kde_mode(x, points: int = 512) -> float:
+def kde_mode(x, points: int = 512, upper: float | None = None) -> float:
     """The maximum of a Gaussian kernel density estimate of x (Silverman's bandwidth), by a
-    binned estimate on `points` points refined by a parabola; NaN for fewer than 2 samples."""
+    binned estimate on `points` points refined by a parabola; NaN for fewer than 2 samples.
+    With `upper` (the reduced load 1 = Pc, which no continuous rupture passes) the kernel is
+    reflected there, so a density that grows up to Pc keeps its maximum at Pc instead of being
+    smoothed away from the edge."""
     x = np.asarray(x, dtype=float)
     if x.size < 2:
         return float(x[0]) if x.size == 1 else math.nan
@@ -177,11 +180,17 @@ def kde_mode(x, points: int = 512) -> float:
         return float(x[0])
     bw = 0.9 * spread * x.size ** (-0.2)
     lo, hi = float(x.min()) - 3 * bw, float(x.max()) + 3 * bw
+    edge = upper is not None and hi >= upper  # the kernels reach the edge: reflect them there
+    if edge:
+        hi = upper
     counts, edges = np.histogram(x, bins=points, range=(lo, hi))
     dx = edges[1] - edges[0]
     half = int(math.ceil(4 * bw / dx))
     k = np.exp(-0.5 * (np.arange(-half, half + 1) * dx / bw) ** 2)
-    dens = np.convolve(counts, k, mode="same") if counts.size >= k.size else np.convolve(counts, k)[half:half + points]
+    pad = np.concatenate([np.zeros(half), counts.astype(float), np.zeros(half)])
+    if edge:  # mirror the bins at the edge (the reflected data beyond it)
+        pad[half + points:] = counts[::-1][:half] if half <= points else np.pad(counts[::-1], (0, half - points))
+    dens = np.convolve(pad, k, mode="valid")
     j = int(np.argmax(dens))
     centres = 0.5 * (edges[1:] + edges[:-1])
     if 0 < j < points - 1:
@@ -189,6 +198,8 @@ def kde_mode(x, points: int = 512) -> float:
         den = y0 - 2 * y1 + y2
         off = 0.5 * (y0 - y2) / den if den != 0 else 0.0
         return float(centres[j] + np.clip(off, -1, 1) * dx)
+    if edge and j == points - 1:
+        return float(upper)
     return float(centres[j])
 
 

@@ -102,3 +102,15 @@ def test_a_ramp_too_slow_for_max_steps_is_refused():
     cfg = parse_config(ramp_yaml(rates=[1e-9], noise={"barrier_over_kT": [100.0]}, method=["langevin"]))
     with pytest.raises(ValueError, match="max_steps"):
         run_ramp_langevin(cfg, cfg.grid())
+
+
+def test_kde_mode_inside_and_at_the_pc_edge():
+    """The sampled mode: a Gaussian's centre (0.5 +- 0.02 from 2000 draws; sd 0.1, the binned
+    KDE's error is far below), and a density p(s) ~ s^3 growing up to Pc (s = 1) keeps its
+    maximum at the edge with the reflection, not 1 - (smoothing) without it."""
+    from noisecontact.methods.ramp import kde_mode
+
+    rng = np.random.default_rng(1)
+    assert abs(kde_mode(rng.normal(0.5, 0.1, 2000), upper=1.0) - 0.5) < 0.02
+    u = rng.random(2000) ** 0.25
+    assert kde_mode(u, upper=1.0) == 1.0 and kde_mode(u) < 0.97

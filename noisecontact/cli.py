@@ -14,6 +14,7 @@ import numpy as np
 
 from ._version import __version__
 from .cli_collapse import collapse, landscape, plot
+from .cli_events import fit_events_command
 from .cli_export import export
 from .cli_merge import merge
 from .store.fits import saved_fits
@@ -246,6 +247,7 @@ cli.add_command(plot)
 cli.add_command(landscape)
 cli.add_command(merge)
 cli.add_command(export)
+cli.add_command(fit_events_command)
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,81 @@
+"""Event fits saved into a results file: /fit_events/<label>/<method> (`fit-events --save`).
+
+Like `collapse --save` (store.fits): the file is never modified in place; the fit goes
+into a copy next to it, which is fsync'd and renamed over the file, so a failure (a full
+disk, a kill) leaves it as it was.  The group holds the fit's JSON (`json` attribute,
+what `--json` prints) and the headline numbers as attributes: per parameter its value,
+stderr, 95% interval and fixed flag; log_likelihood, aic, n_events, n_censored.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .._version import __version__
+from ..errors import InputError, RunError
+from ..store.layout import FailSoftFile, disk_error, publish, temp_path
+from ..store.reader import open_results_file
+
+GROUP = "fit_events"
+
+
+def save_event_fit(path, d: dict, method: str) -> str:
+    """Write the fit `d` (EventFit.to_dict) under /fit_events/<label>/<method>; returns the key."""
+    path = Path(path)
+    open_results_file(path).close()
+    tmp = temp_path(path, "save")
+    key = f"{GROUP}/{d['label']}/{method}"
+    try:
+        shutil.copyfile(path, tmp)
+        shutil.copymode(path, tmp)
+        fh = FailSoftFile(tmp, create=False)
+        try:
+            with h5py.File(fh, "r+") as h5:
+                if key in h5:
+                    del h5[key]
+                g = h5.require_group(key)
+                g.attrs["json"] = json.dumps(d, allow_nan=False)
+                g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+                g.attrs["noisecontact_version"] = __version__
+                g.attrs["model"] = d["model"]
+                for name, p in d["parameters"].items():
+                    g.attrs[name] = np.nan if p["value"] is None else p["value"]
+                    g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
+                    g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
+                                                      np.nan if p["ci_high"] is None else p["ci_high"]])
+                    g.attrs[f"{name}_fixed"] = p["fixed"]
+                for k in ("log_likelihood", "aic", "n_events", "n_censored"):
+                    g.attrs[k] = np.nan if d[k] is None else d[k]
+                fh.check()
+                h5.flush()
+            fh.fsync()
+        finally:
+            fh.close()
+        publish(tmp, path)
+    except BaseException as exc:
+        tmp.unlink(missing_ok=True)
+        disk = disk_error(exc)
+        if disk is not None:
+            why = (disk.strerror or str(disk)).lower()
+            raise RunError(f"{why} while saving the fit into a copy of {path}; {path} is unchanged "
+                           f"(saving needs free space for a copy of it); free space and rerun") from exc
+        if isinstance(exc, OSError):
+            raise RunError(f"cannot save the fit into {path}: {exc.strerror or exc}; {path} is unchanged") from exc
+        raise
+    return "/" + key
+
+
+def read_event_fit(path, label: str, method: str) -> dict:
+    """The JSON of the fit saved under /fit_events/<label>/<method>."""
+    key = f"{GROUP}/{label}/{method}"
+    with h5py.File(path, "r") as h5:
+        if key not in h5:
+            g = h5.get(GROUP, {})
+            saved = [f"/{GROUP}/{a}/{b}" for a in sorted(g) for b in sorted(g[a])]
+            raise InputError(f"{path}: no saved event fit /{key}; saved: {', '.join(saved) or 'none'}")
+        return json.loads(h5[key].attrs["json"])

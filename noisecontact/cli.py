@@ -220,6 +220,10 @@ def info(path):
         click.echo(line)
     for line in saved_fits(path):
         click.echo(line)
+    from .events.save import saved_event_fits
+
+    for line in saved_event_fits(path):
+        click.echo(line)
     for w in res.warnings:
         click.echo(f"warning   {w}")
 

@@ -129,7 +129,7 @@ def fit_events_command(data_path, model, nu_text, fix, free, method, bootstrap, 
     if ("s" in fixed) and model != "collapse":
         raise InputError("--fix s/sigma1: only the collapse law has a shift")
     fr = fit_events(data, model, nu, fixed, bootstrap=bootstrap, seed=seed)
-    rows = None if no_compare else compare_nu(data, model, {k: v for k, v in fr.spec.fixed.items() if k != "n"})
+    rows = None if no_compare else compare_nu(data, model, fixed)
     d = fr.to_dict()
     if rows is not None:
         d["nu_comparison"] = nu_rows_to_json(rows)

@@ -134,7 +134,7 @@ class EventFit:
             fixed = (k in ("n", "nu") and "n" in self.spec.fixed) or (k == "Pc" and "Pc" in self.spec.fixed) or \
                     (k in ("delta_G_over_kT",) and k in self.spec.fixed) or (k == "ln_k0" and k in self.spec.fixed)
             if fixed:
-                lo, hi, how, s = v, v, "fixed", 0.0
+                lo, hi, how, s = None, None, "fixed", None
             elif k in ci:
                 lo, hi, how = ci[k]
                 s = se.get(k)
@@ -146,7 +146,7 @@ class EventFit:
             sign = self.data.load_sign if k == "Pc" else 1.0
             if sign < 0:
                 v, lo, hi = -v, (None if hi is None else -hi), (None if lo is None else -lo)
-            b = boot.get(k)
+            b = None if fixed else boot.get(k)
             if b is not None and sign < 0:
                 b = (-b[1], -b[0])
             out[k] = {"value": finite_or_none(v), "stderr": finite_or_none(s), "ci_low": finite_or_none(lo),

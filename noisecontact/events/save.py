@@ -79,3 +79,21 @@ def read_event_fit(path, label: str, method: str) -> dict:
             saved = [f"/{GROUP}/{a}/{b}" for a in sorted(g) for b in sorted(g[a])]
             raise InputError(f"{path}: no saved event fit /{key}; saved: {', '.join(saved) or 'none'}")
         return json.loads(h5[key].attrs["json"])
+
+
+def saved_event_fits(path) -> list[str]:
+    """One line per fit saved with `fit-events --save` (what `noisecontact info` prints), sorted."""
+    lines = []
+    with h5py.File(path, "r") as h5:
+        group = h5.get(GROUP)
+        if group is None:
+            return lines
+        for label in sorted(group):
+            for method in sorted(group[label]):
+                a = group[label][method].attrs
+                n = float(a.get("n", np.nan))
+                lo, hi = (np.asarray(a.get("n_ci", [np.nan, np.nan]), dtype=float).tolist() + [np.nan, np.nan])[:2]
+                n_text = f"n = {n:.4g}" + ("" if bool(a.get("n_fixed", False)) else f" [{lo:.4g}, {hi:.4g}]")
+                lines.append(f"fit       /{GROUP}/{label}/{method}: {n_text}, ln L {float(a.get('log_likelihood', np.nan)):.8g}, "
+                             f"{int(a.get('n_events', 0))} events ({int(a.get('n_censored', 0))} censored or at Pc)")
+    return lines

@@ -135,6 +135,8 @@ def test_hdf5_ramp_events_and_save_round_trip(quick_results, tmp_path, capsys):
     # saving again replaces the fit (same key), and the text output reads the same file
     code, out, err = _run(["fit-events", path, "--nu", "0.667", "--bootstrap", "0", "--save"], capsys)
     assert code == 0 and "rupture loads of ramps" in out, err
+    code, out, err = _run(["info", path], capsys)
+    assert code == 0 and "fit       /fit_events/dhs-nu-0.6667/langevin: n = 1.5, ln L" in out, out
 
 
 def test_hdf5_without_events_is_refused(quick_results, capsys):

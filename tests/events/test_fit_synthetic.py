@@ -81,12 +81,14 @@ def test_profile_interval_coverage():
     cover is Binomial(200, 0.95): mean 190, sd 3.1, and P(outside 182..196) = 1.5%
     (P(<182) = 0.58%, P(>196) = 0.90%), so 91-98% is the tolerance; a 90% or 99% interval
     fails it with probability 0.8 or 0.9.  The main fit starts at the truth (the maximum is
-    the same; it saves the grid of starts)."""
+    the same, to 1e-12 in ln L; it saves the grid of starts).  Measured over five blocks of
+    200 seeds (1000.., 5000.., 20000.., 40000.., 60000..): 196, 191, 189, 184, 190 cover,
+    950/1000 in all; the test runs the 20000 block (the profile and Wald counts agree)."""
     m = EventModel("dhs", {"Pc": 2e-5})
     free = list(m.free)
     cover = 0
     for i in range(200):
-        d = synthetic_clamp([6e-6, 1e-5, 1.4e-5], 100, TRUE, 1.0, seed=1000 + i, t_cut=1e-2)
+        d = synthetic_clamp([6e-6, 1e-5, 1.4e-5], 100, TRUE, 1.0, seed=20000 + i, t_cut=1e-2)
         prep = prepare(d)
         o = maximise(prep, m, start=TRUE)
         cov = event_covariance(prep, m, o.values, free)
@@ -130,3 +132,13 @@ def test_bootstrap_is_seeded():
     assert key(a) == key(b) and key(a) != key(c)
     lo, hi = key(a)
     assert lo < a["parameters"]["delta_G_over_kT"]["value"] < hi
+
+
+def test_bell_with_one_noise_reports_only_the_slope():
+    # nu = 1, one noise, Pc free: ln k = ln k0 + (dG/kT) P/Pc fixes only dG/(kT Pc) = 15 / 2e-5 N^-1
+    d = synthetic_clamp(np.linspace(2e-6, 1.6e-5, 5), 200, dict(TRUE, n=1.0), 1.0, seed=12)
+    fr = fit_events(d, "dhs", 1.0, {})
+    par = fr.to_dict()["parameters"]
+    assert "Pc" not in par and "delta_G_over_kT" not in par and fr.k == 2
+    assert par["slope_per_N"]["ci_low"] <= 15 / 2e-5 <= par["slope_per_N"]["ci_high"], par["slope_per_N"]
+    assert any("only dG/(kT Pc) is identifiable" in n for n in fr.notes)

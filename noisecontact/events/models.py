@@ -110,37 +110,60 @@ def _log_lower(alpha, y):
     """ln P(alpha, y) (regularised lower incomplete gamma), with the small-y series where it underflows."""
     with np.errstate(divide="ignore"):
         v = np.log(special.gammainc(alpha, y))
-        series = alpha * np.log(y) - special.gammaln(alpha + 1.0) + np.log1p(-alpha * y / (alpha + 1.0))
-    return np.where(np.isfinite(v) | (y <= 0), v, series)
+    bad = ~np.isfinite(v) & (y > 0)
+    if np.any(bad):
+        a = alpha if np.ndim(alpha) == 0 else alpha[bad]
+        yb = y[bad]
+        v[bad] = a * np.log(yb) - special.gammaln(a + 1.0) + np.log1p(-a * yb / (a + 1.0))
+    return v
 
 
 def _log_upper(alpha, y):
     """ln Q(alpha, y), with the large-y asymptotic series where gammaincc underflows."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = special.gammaincc(alpha, y)
+    q = special.gammaincc(alpha, y)
+    with np.errstate(divide="ignore"):
         v = np.log(q)
-        yy = np.maximum(y, 1.0)
-        asym = (-y + (alpha - 1.0) * np.log(yy) - special.gammaln(alpha)
-                + np.log1p((alpha - 1.0) / yy + (alpha - 1.0) * (alpha - 2.0) / yy**2))
-    return np.where(q > 1e-280, v, asym)
+    bad = q <= 1e-280
+    if np.any(bad):
+        a = alpha if np.ndim(alpha) == 0 else alpha[bad]
+        yy = np.maximum(y[bad], 1.0)
+        v[bad] = (-y[bad] + (a - 1.0) * np.log(yy) - special.gammaln(a)
+                  + np.log1p((a - 1.0) / yy + (a - 1.0) * (a - 2.0) / yy**2))
+    return v
 
 
 def log_gamma_difference(alpha, y1, y0):
     """ln[P(alpha, y0) - P(alpha, y1)] for 0 <= y1 <= y0, without cancellation or underflow
-    (-inf where y1 == y0)."""
-    alpha = np.broadcast_to(np.asarray(alpha, dtype=float), np.shape(y0))
+    (-inf where y1 == y0).  One incomplete-gamma call per point, a second only where the
+    other tail is the accurate one; the series only where the functions underflow."""
     y1 = np.asarray(y1, dtype=float)
     y0 = np.asarray(y0, dtype=float)
+    shape = np.broadcast_shapes(np.shape(alpha), y1.shape, y0.shape)
+    alpha = np.broadcast_to(np.asarray(alpha, dtype=float), shape)
+    y1 = np.broadcast_to(y1, shape)
+    y0 = np.broadcast_to(y0, shape)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if np.all(alpha == 1.0):
-            d = y0 - y1
-            return -y1 + np.log(-np.expm1(-d))
-        lo0, lo1 = _log_lower(alpha, y0), _log_lower(alpha, y1)
-        up0, up1 = _log_upper(alpha, y0), _log_upper(alpha, y1)
-        lower = lo0 + np.log(-np.expm1(lo1 - lo0))
-        upper = up1 + np.log(-np.expm1(up0 - up1))
-        use_lower = lo0 < np.log(0.5)
-    return np.where(use_lower, lower, upper)
+            return -y1 + np.log(-np.expm1(-(y0 - y1)))
+        if not np.all(alpha == alpha.flat[0]):
+            raise ValueError("log_gamma_difference: one alpha for all points")
+        a = float(alpha.flat[0])
+        # y0 (the start of each ramp) takes few values: the gamma functions there once each
+        u0, inv = np.unique(y0, return_inverse=True)
+        inv = inv.reshape(shape)
+        lower_u = special.gammainc(a, u0) < 0.5
+        lower = lower_u[inv]
+        out = np.empty(shape)
+        if np.any(lower):  # both ends in the lower tail: ln P0 + log1p(-P1/P0)
+            lo0 = _log_lower(a, u0)[inv[lower]]
+            lo1 = _log_lower(a, y1[lower])
+            out[lower] = lo0 + np.log(-np.expm1(lo1 - lo0))
+        up = ~lower
+        if np.any(up):  # y0 in the upper tail: ln Q1 + log1p(-Q0/Q1)
+            up0 = _log_upper(a, u0)[inv[up]]
+            up1 = _log_upper(a, y1[up])
+            out[up] = up1 + np.log(-np.expm1(up0 - up1))
+    return out
 
 
 def log_hazard_integral(P0, P1, w, p: dict, c: float, atom=None) -> np.ndarray:

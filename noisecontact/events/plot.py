@@ -77,8 +77,11 @@ def plot_event_fit(fr, path) -> None:
             F = data.load[sel & ~data.at_Pc]
             r, P0, wv = uniq[j]
             if F.size:
+                label = f"r = {r:.3g} N/s" + (f", w = {wv:.3g}" if data.n_noise > 1 else "")
+                if np.any(data.at_Pc[sel]):
+                    label += f", {np.mean(data.at_Pc[sel]):.0%} at Pc"
                 a1.hist(F * sign, bins=30, density=False, weights=np.full(F.size, 1.0 / sel.sum()),
-                        histtype="step", color=cols[j], label=f"r = {r:.3g} N/s")
+                        histtype="step", color=cols[j], label=label)
             grid = np.linspace(P0, min(p["Pc"] * (1 - 1e-6), 1.1 * data.load.max()), 400)
             dens = np.exp(log_rate(grid, wv, p, c) - np.log(r)
                           - np.exp(log_hazard_integral(np.full(grid.size, P0), grid, wv, p, c) - np.log(r)))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from _clirun import cli as run_cli
-from conftest import add_ramp_events
+from events_helpers import add_ramp_events
 from noisecontact.cli import main
 from noisecontact.events.save import read_event_fit
 from noisecontact.events.simulate import synthetic_clamp, synthetic_ramp

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from .errors import ConfigError
-from .methods.table import get_method, known_methods
+from .methods.table import NOT_OFFERED, get_method, known_methods
 from .readers import MAX_CONFIG_BYTES, check_keys, decode_config, describe_value, load_yaml, read_choice, read_int
 from .rows import TaskRows
 
@@ -128,6 +128,8 @@ def parse_config(text: str) -> Config:
     methods = []
     for i, m in enumerate(names):
         path = "method" if isinstance(method_raw, str) else f"method[{i}]"
+        if isinstance(m, str) and m in NOT_OFFERED:
+            raise ConfigError(path, f"'{m}' is {NOT_OFFERED[m]}")
         read_choice(m, path, known_methods())
         meth = get_method(m)
         if system not in meth.systems:

@@ -102,6 +102,18 @@ METHODS: dict[str, Callable[[], Method]] = {
 }
 
 
+#: method names users ask for that are deliberately not offered -> the one-line reason and
+#: what to use instead (config.py raises it as the error for `method: <name>`)
+NOT_OFFERED: dict[str, str] = {
+    "mfpt_contact_inertial": (
+        "not offered: eq. A4 with mass has friction zeta(a) = m a / c_f growing with a under a "
+        "constant noise, so its local temperature m K c_f / (2 a) varies with a and the steady state "
+        "is no known (Boltzmann) density for the exact phase-space solver to keep stationary "
+        "(docs/rates.md); use langevin or ams with langevin.model: contact, or mfpt_contact for the "
+        "overdamped limit"),
+}
+
+
 def known_methods() -> list[str]:
     return sorted(METHODS)
 

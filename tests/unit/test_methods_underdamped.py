@@ -47,3 +47,16 @@ def test_mfpt_underdamped_method_agrees_with_overdamped_mfpt_at_strong_friction(
     # at 5 kT the quasi-stationary rate and 1/MFPT differ by the well's relaxation (~e^-5)
     assert abs(c["log_rate_qs"][0] - c["log_rate"][0]) < 0.05
     assert np.isclose(c["rate"][0], np.exp(c["log_rate"][0]))
+
+
+def test_mfpt_contact_inertial_is_refused_with_its_reason():
+    # not offered (docs/rates.md): a one-line config error naming the obstacle (the local
+    # temperature m K c_f / (2 a) of eq. A4's friction) and what to use instead
+    from noisecontact.errors import ConfigError
+
+    with pytest.raises(ConfigError) as e:
+        _config(0.01, [5.0], ["mfpt_contact_inertial"])
+    msg = str(e.value)
+    assert msg.startswith("method") and "\n" not in msg
+    assert "not offered" in msg and "m K c_f / (2 a)" in msg
+    assert "langevin.model: contact" in msg and "mfpt_contact" in msg

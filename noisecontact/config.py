@@ -62,10 +62,16 @@ def _ams_section():
     return parse_ams
 
 
+def _turnover_section():
+    from .methods.underdamped import parse_turnover
+    return parse_turnover
+
+
 #: method-section name -> loader of its parser(raw section or None, path) -> frozen options
 SECTIONS: dict[str, Callable[[], Callable]] = {
     "langevin": _langevin_section,
     "ams": _ams_section,
+    "turnover": _turnover_section,
 }
 
 CORE_KEYS = {"name", "system", "method", "seed", "protocol"}

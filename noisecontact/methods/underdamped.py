@@ -4,11 +4,14 @@ a-coordinate model, by a Boltzmann-exact phase-space solver) and `kramers_turnov
 `rates.turnover`."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..rates.common import contact_scales, rate_columns
-from ..rates.turnover import contact_turnover_rates
+from ..rates.turnover import THEORIES, contact_turnover_rates
 from ..rates.underdamped_mfpt import contact_underdamped_rates, underdamped_cpu_seconds
+from ..readers import check_keys, read_choice
 from .base import COMMON_COLUMNS, Method, MethodResult
 
 #: the relative accuracy the solver aims at; rows whose own estimate exceeds it are named
@@ -55,10 +58,31 @@ def mfpt_underdamped_cost(config, rows):
     return underdamped_cpu_seconds(columns["damping_ratio"])
 
 
+@dataclass(frozen=True)
+class TurnoverOptions:
+    """The `turnover` config section (read by `method: kramers_turnover`)."""
+
+    theory: str = "mm"  # mm: Mel'nikov-Meshkov; pgh: Pollak-Grabert-Hanggi
+
+    def describe(self) -> dict:
+        return dict(self.__dict__)
+
+
+def parse_turnover(raw, path: str = "turnover") -> TurnoverOptions:
+    """`turnover: {theory: mm | pgh}` (strict keys; one-line errors naming the key)."""
+    if raw is None:
+        return TurnoverOptions()
+    check_keys(raw, path, {"theory"})
+    kw = {}
+    if "theory" in raw:
+        kw["theory"] = read_choice(raw["theory"], f"{path}.theory", THEORIES)
+    return TurnoverOptions(**kw)
+
+
 def run_kramers_turnover(config, rows) -> MethodResult:
     setup = config.setup
     _du, _beta, _k1, _k2, columns = contact_scales(setup, rows)
-    t = contact_turnover_rates(setup, rows)
+    t = contact_turnover_rates(setup, rows, config.section("turnover").theory)
     columns.update(rate_columns(t["log_rate"]))
     columns["log_depopulation_factor"] = np.asarray(t["log_A"], dtype=float)
     columns["delta"] = np.asarray(t["delta"], dtype=float)
@@ -76,6 +100,7 @@ MFPT_UNDERDAMPED = Method("mfpt_underdamped", run_mfpt_underdamped, MFPT_UNDERDA
                                       "(phase-space solver, Boltzmann-exact), rate = 1/MFPT; also the "
                                       "quasi-stationary rate and error estimates")
 KRAMERS_TURNOVER = Method("kramers_turnover", run_kramers_turnover, KRAMERS_TURNOVER_COLUMNS,
-                          cost=kramers_turnover_cost, batch_size=256,
+                          cost=kramers_turnover_cost, batch_size=256, sections=("turnover",),
                           description="Mel'nikov-Meshkov turnover rate: kramers_moderate times the "
-                                      "depopulation factor A(Delta)")
+                                      "depopulation factor A(Delta) (turnover.theory: pgh for "
+                                      "Pollak-Grabert-Hanggi)")

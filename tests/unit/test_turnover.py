@@ -107,3 +107,87 @@ method: [kramers_moderate]
     assert np.all(t["log_A"] == 0.0)
     np.testing.assert_allclose(t["log_rate"], m["log_rate"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(t["damping_ratio"], m["damping_ratio"], rtol=1e-12)
+
+
+# ---- Pollak-Grabert-Hanggi (turnover: {theory: pgh}) ----
+
+@pytest.mark.parametrize("ls", [SPHERE, FLAT, CONE], ids=["sphere", "flat", "cone"])
+def test_pgh_energy_loss_tends_to_mm_at_weak_friction(ls):
+    # gamma -> 0: the unstable mode is the particle (lambda -> omega_b, u00 -> 1, W -> U), so
+    # Delta_PGH -> Delta_MM = beta S / sqrt(eps) with a first-order correction in
+    # 1/(omega_b tau_L) (measured 1 - ratio ~ 1.9/r sphere, 0.12/r punch, 2.5/r cone)
+    dev = []
+    for r in (1e3, 1e4):
+        beta, eps = _beta_eps(ls, 0.5, 20.0, r)
+        pgh = T.pgh_delta(ls, np.array([0.5]), beta, eps)[0]
+        mm = beta * T.barrier_orbit_action(ls, np.array([0.5]))[0] / math.sqrt(eps)
+        dev.append(1.0 - pgh / mm)
+        assert 0 < dev[-1] < 5.0 / r, (r, pgh, mm)
+    assert 7.0 < dev[0] / dev[1] < 13.0  # first order in 1/r
+
+
+def test_pgh_energy_loss_matches_frequency_domain_quadrature():
+    # an independent evaluation: the orbit Q(t) in W by DOP853 from the barrier top, its
+    # velocity's Fourier transform by FFT, and Delta = beta Gamma / u00^4 (1/pi)
+    # int |Qdot~|^2 (w^2 + Lam^2) / (w^2 + C^2) dw (the bath's spectral density projected on
+    # the stable modes; the module's time-domain filter must give the same number)
+    from scipy.integrate import solve_ivp
+
+    from noisecontact.contact.base import reduced_force
+
+    for ls, r in ((SPHERE, 1.0), (CONE, 3.0)):
+        a = ls.analyze(np.array([0.5]))
+        c, x1, x2, k1 = a.coeffs[0], float(a.x1[0]), float(a.x2[0]), float(a.k1[0])
+        beta, eps = _beta_eps(ls, 0.5, 5.0, r)
+        gam = 1 / math.sqrt(eps)
+        lam = math.sqrt(gam**2 / 4 + k1) - gam / 2
+        u = 2 * lam / (2 * lam + gam)
+        C = lam + gam
+
+        def f(_t, z):
+            return [z[1], -u * (reduced_force(c, x1 + z[0]) + 0.5 * gam * lam * z[0])]
+
+        def turn(_t, z):
+            return z[1]
+        turn.terminal, turn.direction = True, -1
+        q0 = 1e-9 * (x2 - x1)
+        sol = solve_ivp(f, (0, 500 / lam), [q0, lam * q0], method="DOP853", rtol=1e-12, atol=1e-16,
+                        events=turn, dense_output=True)
+        tm = sol.t[-1]
+        t = np.linspace(0, 2 * tm, 2**18)
+        qd = np.where(t <= tm, sol.sol(np.minimum(t, tm))[1], -sol.sol(np.clip(2 * tm - t, 0, tm))[1])
+        h = t[1] - t[0]
+        F = np.fft.rfft(qd, 4 * t.size) * h
+        w = 2 * np.pi * np.fft.rfftfreq(4 * t.size, h)
+        brute = beta * gam / u**2 * np.sum(np.abs(F) ** 2 * (w**2 + lam**2) / (w**2 + C**2)) * (w[1] - w[0]) / math.pi
+        assert abs(T.pgh_delta(ls, np.array([0.5]), beta, eps)[0] / brute - 1) < 1e-6
+
+
+def test_turnover_section_selects_the_theory():
+    from noisecontact import parse_config
+    from noisecontact.errors import ConfigError
+    from noisecontact.methods import get_method
+
+    text = """
+contact: {geometry: cone, E_star: 1.0e6, W: 0.04, beta_deg: 10}
+particle: {m: 4.2e-9, tau_L: 0.01}
+sweep: {load: {reduced: [0.5]}, noise: {barrier_over_kT: [5, 20]}}
+method: [kramers_turnover]
+"""
+    cols = {}
+    for theory in ("mm", "pgh"):
+        cfg = parse_config(text + f"turnover: {{theory: {theory}}}\n")
+        cols[theory] = get_method("kramers_turnover").run(cfg, cfg.grid()).columns
+    default = parse_config(text)
+    np.testing.assert_array_equal(get_method("kramers_turnover").run(default, default.grid()).columns["log_rate"],
+                                  cols["mm"]["log_rate"])
+    # same kappa and TST rate, different Delta: the rates differ exactly by ln A
+    np.testing.assert_allclose(cols["pgh"]["kramers_kappa"], cols["mm"]["kramers_kappa"], rtol=1e-14)
+    d = cols["pgh"]["log_rate"] - cols["mm"]["log_rate"]
+    dA = cols["pgh"]["log_depopulation_factor"] - cols["mm"]["log_depopulation_factor"]
+    np.testing.assert_allclose(d, dA, rtol=0, atol=1e-12)
+    assert np.all(cols["pgh"]["delta"] != cols["mm"]["delta"])
+    with pytest.raises(ConfigError, match=r"turnover\.theory: 'kramers' is not one of mm, pgh"):
+        parse_config(text + "turnover: {theory: kramers}\n")
+    with pytest.raises(ConfigError, match="turnover"):
+        parse_config(text + "turnover: {thoery: pgh}\n")

@@ -3,7 +3,7 @@
 # BAOAB ensembles, over omega_b tau_L from 0.01 (strong friction, where eq. 2 holds) to 100
 # (weak friction, the paper's own tau_L = 0.01 s gives 30-130), at 3 and 5 kT_eff so the
 # ensembles are cheap.  `noisecontact plot` draws rate / rate_TST against omega_b tau_L.
-# ~4 CPU-minutes (a few minutes on 2 idle cores; docs/config.md, "The damping axis").
+# ~5 CPU-minutes (a few minutes on 2 idle cores; docs/config.md, "The damping axis").
 name: turnover-sphere
 contact:
   geometry: sphere
@@ -26,5 +26,8 @@ langevin:
   model: underdamped
   dt: auto
   target_rel_error: 0.1
-  max_steps: 3.0e8     # per row: at omega_b tau_L = 0.01 BAOAB needs dt << tau_L and ~1e9-1e10
-                       # steps for 100 events; these rows stop at max_steps with wider error bars
+  lanes: 64            # t_max is at most max_steps / lanes steps: 64 lanes give t_max = 2.8 s at
+  max_steps: 2.0e9     # omega_b tau_L = 0.01 (dt = 0.1 tau_L), 630 in-well relaxation times; with
+                       # 256 lanes and 3e8 steps it was 0.10 s, 95-99% censored and the rate ~27%
+                       # low (docs/langevin.md, "Heavy censoring"). The 5 kT row there still stops
+                       # at max_steps (~35 events; bias ~1%: the start's lag is 1.3% of t_max)

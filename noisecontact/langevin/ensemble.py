@@ -147,7 +147,117 @@ def _run_row(rc, setup, opts, seed, row_index, s, K) -> dict:
                exact_mean=(problem.T_pred * problem.time_unit if problem.model.exact_method is not None
                            else math.nan))
     out["waiting_times"] = _structured(t, cflag)
+    # the censoring bias (not a column: for the warning in methods/langevin.py)
+    rate_model = est["rate"] * problem.time_unit if est["rate"] == est["rate"] else math.nan
+    lag, bias = censoring_bias(problem, rate_model, t_max) if cflag.any() else (math.nan, math.nan)
+    out["_censoring"] = dict(t_rel=relaxation_time(problem) * problem.time_unit, lag=lag * problem.time_unit,
+                             bias=bias)
     return out
+
+
+def relaxation_time(problem) -> float:
+    """In-well relaxation time t_rel (model time units) of the a-coordinate models, NaN for
+    the others: the decay time of the start distribution's (x2, Maxwell velocities)
+    departure from the well's equilibrium, in the harmonic well.
+
+    The Fokker-Planck operator of the damped harmonic well (curvature k2 = m omega2^2,
+    friction gamma = 1/tau_L per mass) has eigenvalues n lambda+ + m lambda- with
+    lambda+- = gamma/2 +- sqrt(gamma^2/4 - omega2^2); the start (at x2, velocities
+    even) excites only n + m even, so t_rel = 1 / (2 Re lambda_slow):
+    tau_L at weak friction (omega2 tau_L > 1/2: energy relaxes at the friction rate) and
+    1 / (2 omega2^2 tau_L) at strong friction (the position variance; overdamped model:
+    1 / (2 k2) in its time unit).  Flat punch: the wall's exponential layer, k2 -> beta
+    u'(x_w)^2 (the same stiffness `dt: auto` uses)."""
+    name = problem.model.name
+    if name not in ("overdamped", "underdamped"):
+        return math.nan
+    from ..contact.base import reduced_curvature, reduced_force
+
+    if math.isfinite(problem.qw):
+        k2 = problem.beta * float(reduced_force(problem.c, problem.qw)) ** 2
+    else:
+        k2 = float(reduced_curvature(problem.c, problem.q0))
+    if name == "overdamped":
+        return 0.5 / k2
+    g = 1.0 / problem.eps  # friction per mass in tau0 units; omega2^2 = k2 / eps
+    disc = 0.25 * g * g - k2 / problem.eps
+    slow = 0.5 * g - math.sqrt(disc) if disc > 0 else 0.5 * g
+    return 0.5 / slow
+
+
+def start_lag(problem) -> float:
+    """Lag L (model time units) of the start at the well bottom: T(x2) - T(QSD), the mean
+    first-passage time from x2 minus that from the quasi-stationary distribution (= 1/lambda;
+    taken as the equilibrium density restricted to the well, exact to O(e^-barrier)).  For
+    the overdamped dynamics dx = -u' dt + sqrt(2/beta) dW (and the underdamped model at
+    strong friction, omega2 tau_L < 1/2, whose position obeys it in the time unit tau0):
+
+        T'(y) = beta e^{beta u(y)} int_y^R e^{-beta u},   L = int_well p_eq(x) (T(x2) - T(x)) dx,
+
+    on a fine grid (relative error ~1e-4).  At weak friction the energy relaxes in tau_L:
+    L = t_rel Ein(barrier / kT) from the harmonic well (`relaxation_time`).  NaN for the
+    contact models."""
+    from scipy.special import exp1
+
+    name = problem.model.name
+    t_rel = relaxation_time(problem)
+    if not math.isfinite(t_rel):
+        return math.nan
+    B = problem.beta * reduced_energy_gap(problem)
+    strong = name == "overdamped" or t_rel > problem.eps * (1.0 + 1e-12)
+    if not B > 0:
+        return math.nan
+    if not strong or B > 300.0:  # weak friction; or a barrier whose e^B would overflow below
+        return t_rel * (float(exp1(B)) + math.log(B) + np.euler_gamma)
+    from ..contact.base import reduced_energy
+
+    # only T differences inside the well enter, i.e. T' on [x1, R]: the grid starts at x1
+    c, beta, x2, x1 = problem.c, problem.beta, problem.q0, problem.q_barrier
+    u2 = float(reduced_energy(c, x2))
+    if math.isfinite(problem.qw):
+        hi = problem.qw
+    else:  # where the far side of the well is 40 kT above its bottom
+        hi = x2 + 0.05
+        while beta * (float(reduced_energy(c, hi)) - u2) < 40.0:
+            hi = x2 + 1.5 * (hi - x2)
+    x = np.linspace(x1, hi, 40001)
+    h = x[1] - x[0]
+    e = beta * (reduced_energy(c, x) - u2)  # in [0, B] on the well
+    w = np.exp(-e)
+    tail = np.concatenate([np.cumsum(0.5 * (w[1:] + w[:-1])[::-1])[::-1] * h, [0.0]])  # int_x^R w
+    tp = beta * np.exp(e) * tail
+    T = np.concatenate([[0.0], np.cumsum(0.5 * (tp[1:] + tp[:-1])) * h])
+    T2 = float(np.interp(x2, x, T))
+    return T2 - float(np.sum(w * T) / np.sum(w))
+
+
+def censoring_bias(problem, rate_model: float, t_max_model: float) -> tuple[float, float]:
+    """(lag, relative bias) of the censored-exponential MLE (model time units).
+
+    Started at the well bottom, a walker escapes at the quasi-stationary rate lambda only
+    after its distribution has spread to the barrier: the time lost is the lag
+    L = T(x2) - 1/lambda (`start_lag`).  With survival 1 up to L and e^{-lambda (t - L)}
+    after, the MLE (events / total time, censored at t_max) estimates
+    lambda (1 - q) / (lambda L + 1 - q), q = e^{-lambda (t_max - L)}, against the rate
+    1/MFPT = lambda / (1 + lambda L): relative bias ~ -L / t_max when t_max << MFPT (none
+    without censoring).  rate_model (the observed rate) stands in for 1/MFPT.  NaN where
+    the lag is not known."""
+    lag = start_lag(problem)
+    if not (math.isfinite(lag) and lag > 0 and rate_model > 0 and t_max_model > 0):
+        return math.nan, math.nan
+    lam = rate_model / max(1.0 - rate_model * lag, 1e-3)  # lambda from 1/MFPT = lambda / (1 + lambda L)
+    if t_max_model <= lag:
+        return lag, -1.0
+    q = math.exp(-lam * (t_max_model - lag))
+    ratio = (1.0 + lam * lag) * (-math.expm1(-lam * (t_max_model - lag))) / (lam * lag + 1.0 - q)
+    return lag, ratio - 1.0
+
+
+def reduced_energy_gap(problem) -> float:
+    """u(x1) - u(start): the barrier (reduced units) seen from the start."""
+    from ..contact.base import reduced_energy
+
+    return float(reduced_energy(problem.c, problem.q_barrier) - reduced_energy(problem.c, problem.q0))
 
 
 def _cat(parts, dtype):

@@ -67,6 +67,9 @@ def run_langevin(config, rows) -> MethodResult:
         if r["n_censored"] > 0:
             warnings.append(f"langevin: row {i}: {r['n_censored']} of {r['n_trajectories']} trajectories "
                             "censored at t_max (kept in the censored-MLE rate)")
+        w = _censoring_warning(i, r, opts)
+        if w:
+            warnings.append(w)
         if r["exp_test_pvalue"] == r["exp_test_pvalue"] and r["exp_test_pvalue"] < 1e-3:
             warnings.append(f"langevin: row {i}: waiting times are not exponential (score test z = "
                             f"{r['exp_test_z']:.2f}); the barrier may be too low for a rate")
@@ -74,6 +77,26 @@ def run_langevin(config, rows) -> MethodResult:
     if opts.store_waiting_times:
         ragged["waiting_times"] = [r["waiting_times"] for r in per_row]
     return MethodResult(columns, ragged=ragged, warnings=warnings)
+
+
+def _censoring_warning(i, r, opts) -> str:
+    """A warning when censoring at t_max biases the rate by a noticeable part of its error
+    bar (ensemble.censoring_bias: the lag t_rel Ein(barrier/kT) of the start at the well
+    bottom over t_max), with the t_max that would make the bias small; '' otherwise."""
+    c = r.get("_censoring")
+    if not c or r["n_events"] == 0 or not r["n_censored"] or c["bias"] != c["bias"]:
+        return ""
+    rel_se = 1.0 / math.sqrt(r["n_events"])
+    bias = -c["bias"]
+    if not (bias > max(rel_se / 3.0, 1e-3)):
+        return ""
+    want = opts.target_rel_error / 3.0
+    need = c["lag"] / want
+    return (f"langevin: row {i}: {100.0 * r['n_censored'] / r['n_trajectories']:.0f}% of trajectories censored at "
+            f"t_max = {r['t_max']:.3g} s = {r['t_max'] / c['t_rel']:.3g} in-well relaxation times "
+            f"(t_rel = {c['t_rel']:.3g} s): the censored-MLE rate is biased low by ~{min(bias, 1.0):.2g} "
+            f"(relative stderr {rel_se:.2g}); for a bias below {want:.2g} give t_max >= {need:.3g} s "
+            f"(t_max is at most max_steps / lanes steps of dt; docs/langevin.md)")
 
 
 def langevin_cost(config, rows):

@@ -92,19 +92,28 @@ so that phi is monotone in every column (each cell's phase-space region is conne
   (erfcx) and Gauss-Legendre in x with the square-root ends mapped out.
 * near the saddle (x1, E_b) the layer is a function of (E - E_b) / |x - x1| (its width
   grows with the time along the orbit from the saddle, where the speed vanishes): the
-  level spacing grows geometrically from EGRID_FINE at E_b (ratio 1 + EGRID_GROWTH, capped
-  at EGRID_COARSE) and the x-cells are graded geometrically toward x1.  Measured: second
-  order in x (ratios 3.5-4 per halving), first order or slower in the growth (the
-  unresolved corner at the saddle), hence a first-order Richardson step in the growth.
+  level spacing grows geometrically from EGRID_FINE at E_b (ratio 1 + growth, capped at
+  EGRID_COARSE x growth / EGRID_GROWTH, so that halving the growth halves every spacing)
+  and the x-cells are graded geometrically toward x1.
+* the start (x2, Maxwell velocities): per band the Maxwell probability of its energies at
+  x2, on the band's cells in the two columns around x2 with the linear weights of the
+  cells' own measure centroids (x2 is a face; at the punch wall, extrapolated from the last
+  two columns).  Weights from the column midpoints were first order in the cells cut by
+  phi next to x2: that was the MFPT's dominant x error at low barriers (sphere, 1 kT,
+  omega_b tau_L = 100: the x-halving change fell from 2.5e-3 to 2.4e-4).
+* measured orders: x second order or better (ratios 4.4-9 per halving; 2.9 at the punch
+  wall), growth 0.8-1.7 and not a fixed power (the saddle corner, the first-order cells
+  next to the turning points): the growth order is measured per point
+  (`_energy_grid_extrapolation`).
 
 Accuracy (rate error estimate `rel_error`, checked against solves at 2x resolution in
 scripts/bench_underdamped.py; CPU seconds per point on one core at the default
 resolution): see docs/rates.md for the measured table.
 * omega_b tau_L < WEAK_FRICTION, (x, w) grid, 1-40 kT, sphere, flat punch, cone: estimate
   <= ~3e-4 at omega_b tau_L <= 1 (measured errors a few 1e-6), 4-10 CPU s.
-* omega_b tau_L >= WEAK_FRICTION, energy grid: measured errors 5e-6 to 1e-3 at 5-40 kT
-  (sphere, cone), 1.3e-3 to 2.8e-3 at 1 kT and for the punch at 5 kT; estimates 1e-4 to
-  1.3e-2, 5-13 CPU s (with the quasi-stationary eigenvalue at low barriers).
+* omega_b tau_L >= WEAK_FRICTION, energy grid: four solves (nx, g), (nx, 2g), (nx, 4g),
+  (nx/2, g) at nx = EGRID_NX, g = 0.04 up to 10 kT and 0.08 above; docs/rates.md has the
+  measured errors against 2x resolution.
 """
 from __future__ import annotations
 
@@ -122,9 +131,11 @@ WEAK_FRICTION = 3.0  # omega_b tau_L from which the energy grid is used
 CORE_BARRIER = 16.0  # above this barrier (kT) the core solve is used
 CORE_DEPTH = 14.0  # kT below the barrier where g = 1 is imposed
 EGRID_FINE = 1e-4  # energy grid: finest level spacing at E_b (kT) and x-grading scale at x1
-EGRID_COARSE = 0.3  # energy grid: largest level spacing (kT)
-EGRID_NX = 120  # energy grid: x-cells at resolution 1
+EGRID_COARSE = 0.3  # energy grid: largest level spacing (kT) at growth EGRID_GROWTH (scales with it)
+EGRID_NX = 240  # energy grid: x-cells at resolution 1
 EGRID_GROWTH = 0.08  # energy grid: geometric growth of the level spacing away from E_b
+EGRID_GROWTH_LOW = 0.04  # ... at barriers <= EGRID_LOW_BARRIER kT (the growth error dominates there)
+EGRID_LOW_BARRIER = 10.0
 SLIDE_DEPTH = 30.0  # kT below the barrier top where the grid may stop (deterministic slide beyond)
 X_MARGIN = 22.0  # kT above max(barrier, 0) where the x-domain ends (sphere, cone)
 W_MARGIN = 12.0  # kT of kinetic energy above the barrier energy at the grid's w edge
@@ -528,7 +539,10 @@ class _EnergyGrid:
     phi is monotone in every x-cell (each cell's phase-space region is connected)."""
 
     def __init__(self, c, x1, x2, b, x_wall, beta, eps, nx, growth=0.08):
-        fine, coarse = EGRID_FINE, EGRID_COARSE
+        # the cap refines with the growth, so that halving the growth halves every spacing
+        # (with a fixed cap the deep-well levels never refined: measured order 0.4 at the
+        # punch, 5 kT, 1.3 with the cap scaled)
+        fine, coarse = EGRID_FINE, EGRID_COARSE * growth / EGRID_GROWTH
         self.sep_d0 = EGRID_FINE
         # the domain and the potential exactly as the (x, w) grid
         base = _Grid(c, x1, x2, b, x_wall, beta, eps, 8, 4)
@@ -809,27 +823,35 @@ class _EnergyGrid:
         return p
 
     def start_weights(self):
-        """x2 with Maxwell velocities: per band and sheet the Maxwell probability of the
-        band's speeds; in x the linear weights of the two column nodes around x2 (the last
-        two at the punch wall), each
-        column's velocities Maxwell at its node (normalised over its cells, so the weights
-        sum to one and interpolate T in x)."""
+        """x2 with Maxwell velocities: per band the Maxwell probability at x2 of the band's
+        energies (both sheets alike), spread over the band's cells in the two columns around
+        x2 (the last two at the punch wall) by the linear weights of the cells' own measure
+        centroids xbar (so each band's weights interpolate that band's cell averages of T to
+        x2 at second order; interpolating from the column midpoints instead was first order
+        in the cells cut by phi next to x2 and dominated the MFPT's x error at low barriers).
+        A band present in one of the two columns only takes that column's cell."""
         if self.wall:  # the punch wall: extrapolated from the last two columns (graded there)
             st = [self.nx - 2, self.nx - 1]
         else:
-            k = int(np.searchsorted(self.xn, self.x2))
+            k = int(np.searchsorted(self.xe, self.x2))  # x2 is a face: columns k - 1 and k
+            k = min(max(k, 1), self.nx - 1)
             st = [k - 1, k]
-        wx = _lagrange(self.xn[st], self.x2)
+        p2 = float(self.phi(self.x2))
+        wl = np.sqrt(2.0 * np.maximum(self.Ee - p2, 0.0))
+        pw = ndtr(-wl[:-1]) - ndtr(-wl[1:])
+        both = self.exists[st[0]] & self.exists[st[1]]
+        one = self.exists[st[0]] | self.exists[st[1]]
+        pw = np.where(one, pw, 0.0)
+        pw = pw / (2.0 * pw.sum())
         s = np.zeros(self.N)
-        for i, wt in zip(st, wx):
-            pn = float(self.phi(self.xn[i]))
-            wl = np.sqrt(2.0 * np.maximum(self.Ee - pn, 0.0))
-            pw = (ndtr(-wl[:-1]) - ndtr(-wl[1:])) * self.exists[i]
-            pw = pw / (2.0 * pw.sum())
+        xa, xb = self.xbar[st[0]], self.xbar[st[1]]
+        wb = np.where(both, (self.x2 - np.nan_to_num(xa)) / np.where(both, np.nan_to_num(xb) - np.nan_to_num(xa), 1.0),
+                      np.where(self.exists[st[1]], 1.0, 0.0))
+        for i, wt in zip(st, (1.0 - wb, wb)):
             for sh in (0, 1):
                 k = self.idx[i, :, sh]
-                ok = k >= 0
-                s[k[ok]] += wt * pw[ok]
+                ok = (k >= 0) & one
+                s[k[ok]] += (wt * pw)[ok]
         return s
 
 
@@ -901,6 +923,40 @@ def grid_sizes(damping_ratio: float, resolution: float = 1.0) -> tuple[int, int]
     return 4 * round(nx * resolution / 4), 4 * round(nw * resolution / 4)
 
 
+def energy_grid_growth(barrier_kT: float) -> float:
+    """Level growth of the energy grid at resolution 1: finer at low barriers, where the
+    growth error dominates (measured: sphere 1 kT, omega_b tau_L = 100, 2.0e-3 per halving of
+    0.08, against 3e-5 at 40 kT, where the x error dominates)."""
+    return EGRID_GROWTH_LOW if barrier_kT <= EGRID_LOW_BARRIER else EGRID_GROWTH
+
+
+def _energy_grid_extrapolation(f, e, e2, c, wall: bool) -> tuple[float, float]:
+    """(value, estimate) from the energy-grid solves f (nx, g), e (nx, 2g), e2 (nx, 4g) and
+    c (nx/2, g) of one log quantity.
+
+    Growth: its order p is measured per point from the three growth levels (measured
+    0.9-1.7: the saddle corner and the first-order cells next to the turning points; not a
+    fixed power), clipped to [0.5, 3]; Richardson step (f - e) / (2^p - 1).  Where the two
+    changes disagree in sign (no asymptotic order visible) p = 1 and the estimate takes the
+    sum of both changes.  x: second order (measured ratios 4.4-9 per halving; 2.9 at the
+    punch wall: order 1.5 there), Richardson step (f - c) / (2^q - 1).  Both steps are
+    measured at the finest value of the other parameter: the growth and x errors interact
+    (the growth change doubles from nx = 120 to 480 at 1 kT).  The estimate is the whole
+    growth step plus the whole x change |f - c| (1.8-3 times the x step): a bound on what
+    the extrapolation leaves when it improves on f, as measured."""
+    d1, d2 = f - e, e - e2
+    if d1 * d2 > 0 and abs(d1) > 0:
+        p = min(max(math.log2(d2 / d1), 0.5), 3.0)
+        step_g = d1 / (2.0**p - 1.0)
+        est_g = abs(step_g)
+    else:
+        step_g = d1
+        est_g = abs(d1) + abs(d2)
+    q = 1.5 if wall else 2.0
+    step_x = (f - c) / (2.0**q - 1.0)
+    return f + step_g + step_x, est_g + abs(f - c)
+
+
 def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution: float = 1.0,
                           quasi_stationary: bool = True) -> dict:
     """Exact MFPT and quasi-stationary rate of the `underdamped` model, in model units.
@@ -918,12 +974,10 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     directions, j = hx + hw - f; the mismatch |j - (hx + hw - f)| measures what the
     extrapolation leaves and is the estimate, floored at a tenth of the corrections' sum.
 
-    Energy grid (omega_b tau_L >= WEAK_FRICTION): solves f at (EGRID_NX, EGRID_GROWTH),
-    e at twice the growth and c at half the x-cells and twice the growth.  Returned: the
-    first-order Richardson value 2 f - e; estimate |f - e| + |e - c|, i.e. the whole
-    first-order correction (a bound on f's own error when the convergence is at least first
-    order, as measured) plus the whole x-halving change (second order: three times the
-    error it estimates; twice the change at the punch wall, where it is first order).
+    Energy grid (omega_b tau_L >= WEAK_FRICTION): solves f at (EGRID_NX, growth g from
+    `energy_grid_growth`), at 2 g and 4 g, and at half the x-cells and g; returned: the
+    Richardson value in both directions with the growth order measured per point, estimate
+    the whole growth step plus the whole x change (`_energy_grid_extrapolation`).
     """
     s = np.atleast_1d(np.asarray(s, dtype=float))
     beta, eps = (np.broadcast_to(np.asarray(v, dtype=float), s.shape) for v in (beta, eps))
@@ -935,23 +989,14 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
         shift = 0.5 * math.log(beta[k] * eps[k])  # t / tau0 = sqrt(beta eps) t_a
         args = (c, x1, x2, absorb_at * x1, landscape.x_wall, beta[k], eps[k])
         if out["damping_ratio"][k] >= WEAK_FRICTION:
-            # energy grid: first order in the level growth (the saddle corner), second in x
             ex, _ = grid_sizes(float(out["damping_ratio"][k]), resolution)
-            gr = EGRID_GROWTH / resolution
+            gr = energy_grid_growth(float(beta[k] * a.barrier[k])) / resolution
             pts = [solve_point_energy(*args, n1, g1, quasi_stationary)
-                   for n1, g1 in ((ex, gr), (ex, 2 * gr), (ex // 2, 2 * gr))]
+                   for n1, g1 in ((ex, gr), (ex, 2 * gr), (ex, 4 * gr), (ex // 2, gr))]
+            wall = math.isfinite(landscape.x_wall)
             for key, err, sign in (("log_mfpt", "rel_error", 1.0), ("log_rate_qs", "qs_rel_error", -1.0)):
-                fine, coarse_e, coarse_ex = (getattr(p, key) for p in pts)
-                out[key][k] = 2.0 * fine - coarse_e + sign * shift
-                # the punch's x-convergence is first order and erratic (measured halving changes
-                # -4e-4, -1.5e-3, -7e-4 at 5 kT): twice its halving change there
-                fx = 2.0 if math.isfinite(landscape.x_wall) else 1.0
-                left = abs(fine - coarse_e) + fx * abs(coarse_e - coarse_ex)
-                if out["damping_ratio"][k] < 10.0:
-                    # measured at omega_b tau_L = 3, 40 kT: the change to 2x resolution was 2.7x
-                    # this estimate (cause not found: moderate-friction x structure the x-halving
-                    # misses); tripled below omega_b tau_L = 10 until it is understood
-                    left *= 3.0
+                value, left = _energy_grid_extrapolation(*(getattr(p, key) for p in pts), wall)
+                out[key][k] = value + sign * shift
                 out[err][k] = math.expm1(left) if math.isfinite(left) else math.nan
             continue
         nx, nw = grid_sizes(float(out["damping_ratio"][k]), resolution)
@@ -986,7 +1031,9 @@ def contact_underdamped_rates(setup, rows, resolution: float = 1.0, quasi_statio
 
 def underdamped_cpu_seconds(damping_ratio) -> np.ndarray:
     """CPU seconds per grid row at resolution 1 (for `cost`): measured 4-10 s for
-    omega_b tau_L < 3 (four (x, w) solves) and 3-7 s above (three energy-grid solves),
+    omega_b tau_L < 3 (four (x, w) solves); above, four energy-grid solves at 240 x-cells,
+    ~2.5x the previous three at 120 (11.8 CPU s measured at 1 kT, omega_b tau_L = 100,
+    with the quasi-stationary eigenvalue, on a machine at load average ~15),
     scripts/bench_underdamped.py."""
     r = np.asarray(damping_ratio, dtype=float)
-    return np.where(r < WEAK_FRICTION, 8.0, 6.0)
+    return np.where(r < WEAK_FRICTION, 8.0, 10.0)

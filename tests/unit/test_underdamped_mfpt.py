@@ -214,6 +214,15 @@ def test_energy_grid_x_convergence_is_second_order():
     assert 2.5 < ratio < 6.5, (vals, ratio)  # 4 for second order
 
 
+def test_energy_grid_start_is_second_order_at_low_barrier():
+    # the start at x2 interpolates each band's cells by their own measure centroids: at 1 kT
+    # (where the MFPT depends most on the start) the change from 120 to 240 x-cells at growth
+    # 0.04 is 2.4e-4 in ln T (it was 2.5e-3 with weights from the column midpoints, first
+    # order in the cells cut by phi next to x2)
+    d = _egrid_log_mfpt("sphere", 1.0, 100.0, 240, 0.04) - _egrid_log_mfpt("sphere", 1.0, 100.0, 120, 0.04)
+    assert abs(d) < 6e-4, d
+
+
 def test_energy_grid_error_estimate_covers_the_error_of_a_coarser_solve():
     ls, a, beta, eps = _problem("sphere", 0.5, 20.0, 100.0)
     lo = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False)

@@ -925,8 +925,9 @@ def grid_sizes(damping_ratio: float, resolution: float = 1.0) -> tuple[int, int]
 
 def energy_grid_growth(barrier_kT: float) -> float:
     """Level growth of the energy grid at resolution 1: finer at low barriers, where the
-    growth error dominates (measured: sphere 1 kT, omega_b tau_L = 100, 2.0e-3 per halving of
-    0.08, against 3e-5 at 40 kT, where the x error dominates)."""
+    growth error dominates (measured: sphere 1 kT, omega_b tau_L = 100, 2.7e-3 per halving of
+    0.08 at 240 x-cells, against 3e-5 at 40 kT and omega_b tau_L = 3, where the x error
+    dominates)."""
     return EGRID_GROWTH_LOW if barrier_kT <= EGRID_LOW_BARRIER else EGRID_GROWTH
 
 
@@ -935,7 +936,7 @@ def _energy_grid_extrapolation(f, e, e2, c, wall: bool) -> tuple[float, float]:
     c (nx/2, g) of one log quantity.
 
     Growth: its order p is measured per point from the three growth levels (measured
-    0.9-1.7: the saddle corner and the first-order cells next to the turning points; not a
+    0.8-1.7: the saddle corner and the first-order cells next to the turning points; not a
     fixed power), clipped to [0.5, 3]; Richardson step (f - e) / (2^p - 1).  Where the two
     changes disagree in sign (no asymptotic order visible) p = 1 and the estimate takes the
     sum of both changes.  x: second order (measured ratios 4.4-9 per halving; 2.9 at the

@@ -29,7 +29,10 @@ def test_auto_uses_the_exact_quadrature_for_overdamped():
 #: the underdamped solver's resolution in the fast tests below (its default, 1, costs ~3-10
 #: CPU-s per row; at 0.3 its error estimates at omega_b tau_L ~ 11, 3 and 6 kT differ, so a
 #: target between the two rows' estimates splits them)
-LOW_RES = 0.3
+# resolution 0.08: estimates 1.4e-2 and 5.5e-2 at the two rows below, so the target between them
+# (2.8e-2) keeps the stochastic fallback cheap (at 0.3 the energy grid's estimates are now
+# 2.5e-3 and 4.1e-3: a 3e-3 brute-force target, ~600 s)
+LOW_RES = 0.08
 
 
 @pytest.fixture

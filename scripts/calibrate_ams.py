@@ -1,29 +1,39 @@
 """Calibration of AMS error bars: many independent runs against a reference rate.
 
-For each case, M runs (seeds 0..M-1, one grid row) of `method: ams` are compared with the
-exact MFPT quadrature of the same model (overdamped sphere: `mfpt`;
-`contact_overdamped`: `mfpt_contact`) or, for `underdamped` and the inertial `contact`
-model (no quadrature), with a
-brute-force ensemble on the same stepper and dt at 0.3-1% error, 5-30x below the runs' own.
-A calibrated error bar means:
+For each case, M runs (seeds 0..M-1, one grid row) of `method: ams` are compared with an
+exact reference of the same model: the MFPT quadrature (overdamped sphere: `mfpt`;
+`contact_overdamped`: `mfpt_contact`), the phase-space solver `mfpt_underdamped`
+(`underdamped`; its own error estimate, 1e-4-5e-3 here, is carried as the reference
+error) or, for the inertial `contact` model (no exact solver), a brute-force ensemble on
+the same stepper and dt at 0.3-1% error.  A calibrated error bar means:
 
-* the reported `ci_level` interval covers the reference value
-  in ~ci_level of the runs (the binomial 99% band is printed beside it);
-* t = (estimate - exact) / se follows the interval's reference law (Student t with
+* z = (estimate - reference) / se has rms ~1 (the issue's criterion: 0.8-1.2 over >= 40
+  runs; a correct jackknife over R replicas gives sqrt((R - 1) / (R - 3)), 1.06 at the
+  default 20-replica pilot) and mean ~0;
+* the reported `ci_level` interval covers the reference in ~ci_level of the runs (the
+  binomial 99% band is printed beside it);
+* the probability-integral transform of z under the interval's own law (Student t with
   replicas - 1 dof where the jackknife set the error, normal where the idealised floor
-  `ams.ideal_se` did), so its probability-integral transform u is uniform
-  (Kolmogorov-Smirnov p-value); rms t is sqrt(df / (df - 2)) > 1 for a *correct*
-  jackknife se (1.13 at 10 replicas), 1 for a floored one;
-* mean t ~ 0 (no bias beyond the time-step bias, which is printed in units of se);
+  `ams.ideal_se` did) is uniform (Kolmogorov-Smirnov p-value);
 * reference-free: the spread of the estimates over runs equals the rms reported se
-  (the ratio is printed; a reference's own error shifts t but not this ratio).
+  (the ratio; its sampling error over M runs is ~1/sqrt(2 M), 11% at 40).
 
-Usage: python scripts/calibrate_ams.py [--runs M] [--workers 2] [--quick] [--only 0,4] [--raw out.npz]
-(all eight cases: ~20 min on 2 cores; --quick: 10 s)
+Usage:
+    python scripts/calibrate_ams.py [--runs M] [--workers 2] [--only NAME,...] [--target T]
+                                    [--json docs/calibration/calibrate_ams.json] [--table]
+    python scripts/calibrate_ams.py --list          # the cases and their names
+    python scripts/calibrate_ams.py --table-only    # the docs table from the JSON
+
+Results are merged into the JSON case by case (every run's numbers, the reference and
+the summary), so cases can be run in separate invocations; `--table-only` prints the
+markdown table of docs/validation.md ("Calibration of AMS") from it.  Cost: the
+underdamped grid at target 0.25 is ~1e8 (omega_b tau_L ~ 1) to ~1e10 (~100) steps
+per 40-run case.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -33,147 +43,247 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
 from noisecontact.langevin import ams, ensemble  # noqa: E402
+from noisecontact.methods import get_method  # noqa: E402
 from noisecontact.rates.contact_mfpt import contact_overdamped_log_mfpt, contact_overdamped_scales  # noqa: E402
 from noisecontact.rates.mfpt import contact_log_mfpt  # noqa: E402
 from noisecontact.testing import Verbatim, build_config  # noqa: E402
 
+DEFAULT_JSON = ROOT / "docs" / "calibration" / "calibrate_ams.json"
+
+#: omega_b tau_L of the sphere at P/Pc = 0.5 is 1.127e4 x tau_L / s
+OMEGA_TAU_PER_S = 1.1267e4
 
 
-def calibration_config(load, noise, value, model, target, aextra):
-    """The sphere at one load and noise value (`noise` its sweep.noise kind), AMS with
-    `aextra` (YAML text inside the ams: braces)."""
-    return build_config(name="calibrate-ams", load=[load], noise={noise: [value]}, method=["ams"], absorb_at=0.5,
-                        langevin={"model": model, "target_rel_error": target, "ci_level": 0.95},
-                        ams=Verbatim("{" + aextra + "}"))
+def _case(name, model, bkt, target, tau_L=0.01, aextra="", runs=None):
+    return dict(name=name, model=model, bkt=bkt, target=target, tau_L=tau_L, aextra=aextra, runs=runs)
 
 
-def make(case):
-    model, bkt, target, aextra = case
+#: name -> case.  `target` None: --target (default 0.25) applies.
+CASES = {c["name"]: c for c in [
+    _case("od8", "overdamped", 8.0, 0.15, aextra="particles: 50, flux_cycles: 100"),
+    _case("od15", "overdamped", 15.0, 0.10),
+    _case("od25", "overdamped", 25.0, 0.10),
+    _case("od35", "overdamped", 35.0, 0.10),
+    _case("od5", "overdamped", 5.0, 0.10),
+    _case("od40", "overdamped", 40.0, 0.10),
+    _case("cod15", "contact_overdamped", 15.0, 0.10),
+    _case("ud1_3.2", "underdamped", 3.2, 0.10, tau_L=1e-4),
+    _case("ud1_3.2_t02", "underdamped", 3.2, 0.02, tau_L=1e-4),
+    *[_case(f"ud{w}_{b:g}", "underdamped", float(b), None, tau_L=t, aextra="particles: 50, flux_cycles: 100")
+      for w, t in (("1", 1e-4), ("10", 1e-3), ("100", 1e-2)) for b in (10, 15, 20, 30)],
+    _case("ud100_5", "underdamped", 5.0, 0.10, aextra="particles: 100, flux_cycles: 200"),
+    _case("ct5", "contact", 5.0, 0.10),
+    _case("ct8", "contact", 8.0, 0.10),
+]}
+
+
+def calibration_config(case, target):
+    """The sphere at P/Pc = 0.5 and the case's barrier (for `contact*`: of the model's own
+    kT_c), AMS with the case's `ams:` text."""
+    model, bkt = case["model"], case["bkt"]
+    noise = {"barrier_over_kT": [bkt]}
     if model in ("contact_overdamped", "contact"):
-        # K giving the eq. A4 model a barrier of bkt of its own kT_c
-        probe = calibration_config(load=0.5, noise="barrier_over_kT", value=5.0, model="overdamped",
-                                   target=target, aextra="")
+        probe = build_config(load=[0.5], noise={"barrier_over_kT": [5.0]}, method=["kramers"])
         ls = probe.setup.landscape
         du = float(ls.reduced_barrier(np.array([0.5]))[0])
-        K = 2.0 * ls.length_scale * ls.energy_scale * du / (probe.setup.m * 1.2e-8 * bkt)
-        return calibration_config(load=0.5, noise="K", value=K, model=model, target=target, aextra=aextra)
-    return calibration_config(load=0.5, noise="barrier_over_kT", value=bkt, model=model, target=target,
-                              aextra=aextra)
+        noise = {"K": [2.0 * ls.length_scale * ls.energy_scale * du / (probe.setup.m * 1.2e-8 * bkt)]}
+    return build_config(name="calibrate-ams", particle={"tau_L": case["tau_L"]}, load=[0.5], noise=noise,
+                        method=["ams"], absorb_at=0.5,
+                        langevin={"model": model, "target_rel_error": target, "ci_level": 0.95},
+                        ams=Verbatim("{" + case["aextra"] + "}"))
 
 
-#: brute-force reference precision for the models without a quadrature
-#: (model, barrier): relative error; 0.3% where the brute-force kernel makes it cheap
-#: (contact at 5 kT_c: ~2 min), 1% elsewhere
-REF_TARGET = {("underdamped", 5.0): 0.01, ("underdamped", 8.0): 0.01, ("contact", 5.0): 0.003,
-              ("contact", 8.0): 0.01}
+#: brute-force reference precision for the inertial contact model (no exact solver)
+REF_TARGET = {5.0: 0.003, 8.0: 0.01}
 
 
-def exact(cfg, bkt=None):
-    """(reference ln rate, its standard error): the exact quadrature (error ~1e-10) for the
-    overdamped models; for `underdamped` and `contact` a brute-force ensemble on the same
-    stepper and dt (censored MLE, target REF_TARGET[(model, bkt)], its own seed stream)."""
+def reference(case, cfg) -> tuple[float, float, str]:
+    """(reference ln rate, its relative error, what it is)."""
     rows = cfg.grid()
     setup = cfg.setup
     lopts = cfg.section("langevin")
-    if lopts.model in ("underdamped", "contact"):
+    if lopts.model == "contact":
         from dataclasses import replace
 
-        ref = replace(lopts, target_rel_error=REF_TARGET[(lopts.model, bkt)], max_steps=1e12)
+        ref = replace(lopts, target_rel_error=REF_TARGET[case["bkt"]], max_steps=1e12)
         b = ensemble.run_langevin_row(setup, ref, 7, 0, float(rows.reduced_load[0]), float(rows.K[0]))
-        return math.log(b["rate"]), b["rate_stderr"] / b["rate"]
-    return _exact(cfg, rows, setup, lopts), 0.0
-
-
-def _exact(cfg, rows, setup, lopts):
+        return math.log(b["rate"]), b["rate_stderr"] / b["rate"], "brute force"
+    if lopts.model == "underdamped":
+        c = get_method("mfpt_underdamped").run(cfg, rows).columns
+        return float(c["log_rate"][0]), float(c["rate_error_estimate"][0]), "mfpt_underdamped"
     if lopts.model == "contact_overdamped":
         beta_c, tau_c = contact_overdamped_scales(setup, lopts, rows.K)
         return -(contact_overdamped_log_mfpt(setup.landscape, rows.reduced_load, beta_c, setup.absorb_at)[0]
-                 + math.log(tau_c))
+                 + math.log(tau_c)), 0.0, "mfpt_contact"
     beta = setup.landscape.energy_scale / setup.kT_eff(rows.K)
     return -(contact_log_mfpt(setup.landscape, rows.reduced_load, beta, setup.absorb_at)[0]
-             + math.log(setup.time_scale))
+             + math.log(setup.time_scale)), 0.0, "mfpt"
 
 
 def one(args):
-    case, seed = args
-    cfg = make(case)
+    case, target, seed = args
+    cfg = calibration_config(case, target)
     rows = cfg.grid()
+    t0 = time.process_time()
     r = ams.run_ams_row(cfg.setup, cfg.section("langevin"), cfg.section("ams"), seed, 0,
-                    float(rows.reduced_load[0]), float(rows.K[0]))
-    return (r["log_rate"], r["log_rate_stderr"], r["n_replicas"], r["log_rate_ci_low"], r["log_rate_ci_high"],
-            r["n_steps"], r["wall_time"], r["log_rate_stderr_jackknife"])
+                        float(rows.reduced_load[0]), float(rows.K[0]))
+    return dict(seed=seed, log_rate=r["log_rate"], se=r["log_rate_stderr"], se_jk=r["log_rate_stderr_jackknife"],
+                replicas=r["n_replicas"], particles=r["n_particles"], ci_low=r["log_rate_ci_low"],
+                ci_high=r["log_rate_ci_high"], steps=r["n_steps"], cpu_s=time.process_time() - t0,
+                stop=r["stop_reason"], damping_ratio=float(rows_damping(cfg)))
 
 
-def summarise(case, res, ex, level=0.95):
-    lr, se, R, lo, hi, steps, wall, se_jk = (np.array(c, dtype=float) for c in zip(*res))
-    t_jk = (lr - ex) / se_jk
-    t = (lr - ex) / se
-    # the interval's own reference law: normal where the idealised floor set the error,
-    # Student t (replicas - 1 dof) where the jackknife did (see ams.run_ams_row)
-    u = np.where(se > se_jk, stats.norm.cdf(t), stats.t.cdf(t, R - 1))
-    cover = np.mean((lo <= ex) & (ex <= hi))
+def rows_damping(cfg) -> float:
+    return float(get_method("kramers").run(cfg, cfg.grid()).columns["damping_ratio"][0])
+
+
+def summarise(runs: list[dict], ref: float, level: float = 0.95) -> dict:
+    lr = np.array([r["log_rate"] for r in runs])
+    se = np.array([r["se"] for r in runs])
+    se_jk = np.array([r["se_jk"] for r in runs])
+    R = np.array([r["replicas"] for r in runs], dtype=float)
+    lo = np.array([r["ci_low"] for r in runs])
+    hi = np.array([r["ci_high"] for r in runs])
+    z = (lr - ref) / se
+    u = np.where(se > se_jk, stats.norm.cdf(z), stats.t.cdf(z, R - 1))
     M = len(lr)
     band = stats.binom.interval(0.99, M, level)
-    ks = stats.kstest(u, "uniform").pvalue
-    return dict(model=case[0], bkt=case[1], target=case[2], runs=M, replicas=float(np.mean(R)),
-                mean_t=float(np.mean(t)), rms_t=float(np.sqrt(np.mean(t**2))),
-                rms_t_expected=float(np.sqrt(np.mean(np.where(se > se_jk, 1.0, (R - 1) / np.maximum(R - 3, 0.5))))),
-                cover=float(cover), band=(band[0] / M, band[1] / M), ks_p=float(ks),
+    dev = float(np.mean(lr) - ref)
+    dev_se = float(np.std(lr, ddof=1) / math.sqrt(M))
+    return dict(runs=M, replicas=float(np.mean(R)), mean_dev=dev, mean_dev_se=dev_se, mean_z=float(np.mean(z)), rms_z=float(np.sqrt(np.mean(z**2))),
+                rms_z_expected=float(np.sqrt(np.mean(np.where(se > se_jk, 1.0, (R - 1) / np.maximum(R - 3, 0.5))))),
+                max_abs_z=float(np.max(np.abs(z))), beyond_3se=int(np.sum(np.abs(z) > 3)),
+                cover=float(np.mean((lo <= ref) & (ref <= hi))), band=[band[0] / M, band[1] / M],
+                ks_p=float(stats.kstest(u, "uniform").pvalue),
                 spread_ratio=float(np.std(lr, ddof=1) / np.sqrt(np.mean(se**2))),
-                max_abs_t=float(np.max(np.abs(t))), floor_binds=float(np.mean(se > se_jk)),
-                rms_t_jk=float(np.sqrt(np.mean(t_jk**2))), max_abs_t_jk=float(np.max(np.abs(t_jk))), steps=float(np.mean(steps)), wall=float(np.mean(wall)))
+                floor_binds=float(np.mean(se > se_jk)), mean_se=float(np.mean(se)),
+                steps=float(np.mean([r["steps"] for r in runs])),
+                cpu_s=float(np.mean([r["cpu_s"] for r in runs])))
+
+
+def load(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def table(data: dict) -> str:
+    hdr = ("| case | model | omega_b tau_L | dU/kT | target | runs | reference (rel. err.) | mean replicas | "
+           "mean of runs - reference (z) | rms z | mean z | max abs z | beyond 3 se | sd(est.) / rms(se) | 95% CI coverage | KS p | floor binds | "
+           "steps/run |")
+    out = [hdr, "|" + "---|" * (hdr.count("|") - 1)]
+    for name, d in data.items():
+        s = d["summary"]
+        dr = d["damping_ratio"]
+        zm = s["mean_dev"] / math.hypot(s["mean_dev_se"], d["reference_rel_error"])
+        out.append(f"| {name} | {d['model']} | {dr:.3g} | {d['bkt']:g} | {d['target']:g} | {s['runs']} | "
+                   f"{d['reference_kind']} ({d['reference_rel_error']:.1g}) | {s['replicas']:.1f} | "
+                   f"{s['mean_dev']:+.3f} +- {s['mean_dev_se']:.3f} ({zm:+.1f}) | {s['rms_z']:.2f} | {s['mean_z']:+.2f} | {s['max_abs_z']:.2f} | {s['beyond_3se']} | "
+                   f"{s['spread_ratio']:.2f} | {s['cover']:.3f} | {s['ks_p']:.2f} | {s['floor_binds']:.2f} | "
+                   f"{s['steps']:.2g} |")
+    return "\n".join(out)
+
+
+def cost_table(data: dict, calibrated: bool = True) -> str:
+    """Measured cost of the calibration runs against `ams.cost` (its two parts: steps per
+    replica, and the per-replica relative variance R se_jk^2 that sets the replica count)."""
+    from noisecontact.langevin.ams.cost import cost_parts, expected_steps
+
+    hdr = ("| case | model | omega_b tau_L | dU/kT | target | mean replicas | steps/replica: measured | "
+           "estimated | ratio | per-replica variance: measured | estimated | ratio | steps/run: measured | "
+           "estimated | ratio |")
+    out = [hdr, "|" + "---|" * (hdr.count("|") - 1)]
+    for name, d in data.items():
+        case = dict(CASES.get(name, {}), model=d["model"], bkt=d["bkt"], tau_L=d["tau_L"], aextra=d["aextra"])
+        cfg = calibration_config(case, d["target"])
+        rows = cfg.grid()
+        lo, ao = cfg.section("langevin"), cfg.section("ams")
+        sK = float(rows.reduced_load[0]), float(rows.K[0])
+        c = cost_parts(cfg.setup, lo, ao, *sK, calibrated=calibrated)
+        est = expected_steps(cfg.setup, lo, ao, *sK, d["target"], calibrated=calibrated)
+        runs = d["runs"]
+        spr = float(np.mean([r["steps"] / r["replicas"] for r in runs]))
+        var = float(np.mean([r["replicas"] * r["se_jk"] ** 2 for r in runs]))
+        st = float(np.mean([r["steps"] for r in runs]))
+        out.append(f"| {name} | {d['model']} | {d['damping_ratio']:.3g} | {d['bkt']:g} | {d['target']:g} | "
+                   f"{d['summary']['replicas']:.1f} | {spr:.3g} | {c['per_replica']:.3g} | {spr / c['per_replica']:.2f} | "
+                   f"{var:.3g} | {c['relvar']:.3g} | {var / c['relvar']:.2f} | {st:.3g} | {est:.3g} | {st / est:.2f} |")
+    return "\n".join(out)
+
+
+DOC = ROOT / "docs" / "rare-events.md"
+MARKS = {"calibration": table, "cost": cost_table}
+
+
+def write_docs(data: dict) -> int:
+    """Replace the text between `<!-- calibrate_ams:NAME -->` and `<!-- /calibrate_ams:NAME -->`
+    in docs/rare-events.md by the table NAME (calibration, cost) of the JSON."""
+    text = DOC.read_text()
+    for name, fn in MARKS.items():
+        a, b = f"<!-- calibrate_ams:{name} -->", f"<!-- /calibrate_ams:{name} -->"
+        if a in text and b in text:
+            i, j = text.index(a) + len(a), text.index(b)
+            text = text[:i] + "\n" + fn(data) + "\n" + text[j:]
+    DOC.write_text(text)
+    return 0
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=None,
-                    help="runs per case (default: 400 against a quadrature, 200 against brute force)")
+    ap.add_argument("--runs", type=int, default=40, help="runs (seeds) per case (default 40)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--quick", action="store_true", help="40 runs of the two cheapest cases")
-    ap.add_argument("--only", help="comma-separated case indices (0-based) to run")
-    ap.add_argument("--raw", help="also save every run's numbers to this .npz file")
+    ap.add_argument("--only", help="comma-separated case names (default: all)")
+    ap.add_argument("--target", type=float, default=0.25, help="target_rel_error of the cases without one")
+    ap.add_argument("--json", type=Path, default=DEFAULT_JSON)
+    ap.add_argument("--list", action="store_true")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="replace the generated tables in docs/rare-events.md with the JSON's")
+    ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--cost", action="store_true", help="the cost table (measured against ams.cost) from the JSON")
+    ap.add_argument("--raw", action="store_true", help="with --cost: the uncalibrated estimate")
     a = ap.parse_args(argv)
-    cases = [("overdamped", 8.0, 0.15, "particles: 50, flux_cycles: 100"),
-             ("overdamped", 15.0, 0.10, ""),
-             ("overdamped", 25.0, 0.10, ""),
-             ("contact_overdamped", 15.0, 0.10, ""),
-             ("underdamped", 5.0, 0.10, "particles: 100, flux_cycles: 200"),
-             ("underdamped", 8.0, 0.10, "particles: 100, flux_cycles: 200"),
-             ("contact", 5.0, 0.10, ""),
-             ("contact", 8.0, 0.10, "")]
-    runs = a.runs
-    if a.quick:
-        cases, runs = cases[:2], 40
-    if a.only:
-        cases = [cases[int(i)] for i in a.only.split(",")]
-    print(f"AMS calibration: {runs or '400 / 200'} independent runs per case against the exact quadrature "
-          f"(overdamped models) or a precise brute-force ensemble (underdamped), 95% intervals\n")
-    hdr = ("| model | dU/kT | target | mean replicas | mean t | rms t | rms t if calibrated | "
-           "reference se | sd(estimates) / rms(se) | 95% CI coverage | 99% binomial band | KS p (PIT) | max abs t | floor binds | "
-           "rms t, max abs t (jackknife alone) | steps/run | wall/run (s) |")
-    print(hdr)
-    print("|" + "---|" * (hdr.count("|") - 1))
-    t0 = time.perf_counter()
-    raw = {}
+    if a.list:
+        for c in CASES.values():
+            print(c)
+        return 0
+    if a.write_docs:
+        return write_docs(load(a.json))
+    if a.cost:
+        print(cost_table(load(a.json), calibrated=not a.raw))
+        return 0
+    if a.table_only:
+        print(table(load(a.json)))
+        return 0
+    names = a.only.split(",") if a.only else list(CASES)
+    for n in names:
+        if n not in CASES:
+            print(f"--only: unknown case {n!r} (--list shows them)", file=sys.stderr)
+            return 2
     with ProcessPoolExecutor(a.workers) as pool:
-        for case in cases:
-            ex, ex_se = exact(make(case), case[1])
-            m = runs or (200 if case[0] in ("underdamped", "contact") else 400)
-            res = list(pool.map(one, [(case, s) for s in range(m)]))
-            s = summarise(case, res, ex)
-            raw[f"{case[0]}_{case[1]:g}"] = np.array([[*r, ex, ex_se] for r in res], dtype=float)
-            print(f"| {s['model']} | {s['bkt']:g} | {s['target']:g} | {s['replicas']:.1f} | {s['mean_t']:+.3f} | "
-                  f"{s['rms_t']:.3f} | {s['rms_t_expected']:.3f} | {ex_se:.3g} | {s['spread_ratio']:.3f} | {s['cover']:.3f} | "
-                  f"{s['band'][0]:.3f}-{s['band'][1]:.3f} | {s['ks_p']:.3f} | {s['max_abs_t']:.2f} | "
-                  f"{s['floor_binds']:.2f} | {s['rms_t_jk']:.3f}, {s['max_abs_t_jk']:.2f} | "
-                  f"{s['steps']:.3g} | {s['wall']:.2f} |", flush=True)
-    print(f"\ntotal wall {time.perf_counter() - t0:.0f} s")
-    if a.raw:  # columns: log_rate, se, replicas, ci_low, ci_high, steps, wall, se_jackknife, reference, reference se
-        np.savez(a.raw, **raw)
+        for n in names:
+            case = CASES[n]
+            target = case["target"] if case["target"] is not None else a.target
+            cfg = calibration_config(case, target)
+            ref, ref_err, kind = reference(case, cfg)
+            t0 = time.perf_counter()
+            runs = list(pool.map(one, [(case, target, s) for s in range(a.runs)]))
+            s = summarise(runs, ref)
+            data = load(a.json)
+            data[n] = dict(model=case["model"], bkt=case["bkt"], target=target, tau_L=case["tau_L"],
+                           aextra=case["aextra"], damping_ratio=runs[0]["damping_ratio"], reference=ref,
+                           reference_rel_error=ref_err, reference_kind=kind,
+                           min_replicas=cfg.section("ams").min_replicas, wall_s=time.perf_counter() - t0,
+                           summary=s, runs=runs)
+            a.json.parent.mkdir(parents=True, exist_ok=True)
+            a.json.write_text(json.dumps(data, indent=1))
+            print(f"{n}: rms z {s['rms_z']:.3f} (calibrated: {s['rms_z_expected']:.3f}) mean z {s['mean_z']:+.2f} "
+                  f"max |z| {s['max_abs_z']:.2f} spread/se {s['spread_ratio']:.2f} cover {s['cover']:.3f} "
+                  f"replicas {s['replicas']:.1f} steps {s['steps']:.3g} wall {time.perf_counter() - t0:.0f} s",
+                  flush=True)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

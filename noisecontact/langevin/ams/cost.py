@@ -50,7 +50,7 @@ def _power(fb, ln_inv_p: float) -> float:
     return fb[0] * ((1.0 + ln_inv_p) / 10.0) ** fb[1]
 
 
-def step_correction(model: str, ln_inv_p: float) -> float:
+def step_correction(model: str, ln_inv_p: float, damping_ratio: float = 0.0) -> float:
     """Measured / structural AMS steps per replica (the STEP_FACTOR fit)."""
     return _power(STEP_FACTOR.get(model, (1.0, 0.0)), ln_inv_p)
 
@@ -65,9 +65,10 @@ def variance_correction(model: str, damping_ratio: float, ln_inv_p: float) -> fl
     return _power(fv, ln_inv_p)
 
 
-def expected_steps(setup, lopts, aopts, s: float, K: float, target: float, calibrated: bool = True) -> float:
-    """A-priori AMS cost in steps for relative error `target` (for `auto` and --dry-run);
-    the module docstring gives the estimate and its calibration."""
+def cost_parts(setup, lopts, aopts, s: float, K: float, calibrated: bool = True) -> dict:
+    """The two parts of the estimate (module docstring) for one row: `per_replica` steps,
+    `relvar` the per-replica relative variance of the rate, plus `ln_inv_p` and
+    `damping` (omega_b tau_L; 0 for the overdamped models)."""
     rs = prepare_ams_row(setup, lopts, aopts, s, K)
     pb = rs.problem
     k_well = max(pb.k_scale, 1e-12)
@@ -80,9 +81,17 @@ def expected_steps(setup, lopts, aopts, s: float, K: float, target: float, calib
     N, nc = replica_size(rs, aopts)
     per_rep = exc * (nc + N * (1.0 + ln_inv_p / aopts.kill))
     relvar = 2.0 / nc + 1.5 * (1.0 + ln_inv_p) / N
+    if calibrated:
+        name = pb.model.name
+        per_rep *= step_correction(name, ln_inv_p, damping)
+        relvar *= variance_correction(name, damping, ln_inv_p)
+    return dict(per_replica=per_rep, relvar=relvar, ln_inv_p=ln_inv_p, damping=damping)
+
+
+def expected_steps(setup, lopts, aopts, s: float, K: float, target: float, calibrated: bool = True) -> float:
+    """A-priori AMS cost in steps for relative error `target` (for `auto` and --dry-run);
+    the module docstring gives the estimate and its calibration."""
+    c = cost_parts(setup, lopts, aopts, s, K, calibrated)
     if not calibrated:
-        return per_rep * max(aopts.min_replicas, relvar / target**2)
-    name = pb.model.name
-    per_rep *= step_correction(name, ln_inv_p)
-    relvar *= variance_correction(name, damping, ln_inv_p)
-    return per_rep * max(aopts.min_replicas, 1.1 * relvar / target**2)
+        return c["per_replica"] * max(aopts.min_replicas, c["relvar"] / target**2)
+    return c["per_replica"] * max(aopts.min_replicas, 1.1 * c["relvar"] / target**2)

@@ -13,7 +13,8 @@ class AMSOptions:
 
     particles: N, particles per AMS replica; kill: k, particles killed per level (at
     least; ties kill more); flux_cycles: Sigma entries sampled per replica by the flux
-    run; min_replicas / max_replicas: replica count bounds; region_kT / interface_kT:
+    run; min_replicas / max_replicas: replica count bounds (the pilot of min_replicas
+    sets the degrees of freedom of the jackknife error: docs/rare-events.md, "Error bar"); region_kT / interface_kT:
     A and Sigma as energies above the well in kT_eff (clipped to at most 0.25 / 0.5 of
     the well-to-barrier distance); target_rel_error and max_steps default to the
     `langevin:` values; score: auto (energy for underdamped, projected for contact,
@@ -24,7 +25,7 @@ class AMSOptions:
     particles: int = 200
     kill: int = 1
     flux_cycles: int = 400
-    min_replicas: int = 10
+    min_replicas: int = 20
     max_replicas: int = 2000
     region_kT: float = 1.0
     interface_kT: float = 2.0

@@ -19,8 +19,8 @@ pytestmark = pytest.mark.slow
 
 
 def test_reported_errors_cover_the_exact_rate():
-    """40 runs of the overdamped sphere at 8 kT_eff (target 15%, ~10 replicas of N = 80)
-    against the exact MFPT.  Measured with 400 seeds (scripts/calibrate_ams.py): 95%
+    """40 runs of the overdamped sphere at 8 kT_eff (target 15%, 20 replicas of N = 80)
+    against the exact MFPT.  Measured with 400 seeds and the former 10-replica pilot: 95%
     interval coverage 0.970, rms t 0.965.  Bounds: coverage of the 95% Student-t interval
     >= 34/40 (P < 1% for a calibrated interval, binomial), rms t in [0.7, 1.3] (its
     sampling spread is ~0.11 for 40 values), |mean t| < 0.5 (~3 se of a mean of 40)."""

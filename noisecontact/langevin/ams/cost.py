@@ -38,10 +38,14 @@ STEPS_PER_CPU_S = 1.1e7
 #: measured / structural steps per replica, and of measured / structural per-replica
 #: variance (underdamped variance: the (moderate friction, weak friction) pair).
 #: contact_overdamped runs the overdamped kernels and takes their values (not measured).
+#: Refitted against the calibration runs (scripts/calibrate_ams.py --cost, 40 runs per
+#: point): the overdamped variance x1.2 (measured 1.27x at 35 kT, 1.1x over 300 replicas
+#: of the same point) and the underdamped moderate-friction one x1.4 (1.39-1.43x at
+#: omega_b tau_L = 1.13, 3.2-15 kT); the step factors stand (0.82-1.09x).
 STEP_FACTOR = {"overdamped": (1.70, -0.25), "contact_overdamped": (1.70, -0.25), "underdamped": (0.85, 0.42),
                "contact": (0.82, 0.0)}
-VARIANCE_FACTOR = {"overdamped": (0.68, 0.0), "contact_overdamped": (0.68, 0.0),
-                   "underdamped": ((2.5, 1.4), (0.55, 0.0)), "contact": (0.72, 0.0)}
+VARIANCE_FACTOR = {"overdamped": (0.82, 0.0), "contact_overdamped": (0.82, 0.0),
+                   "underdamped": ((3.5, 1.4), (0.55, 0.0)), "contact": (0.72, 0.0)}
 #: omega_b tau_L at the middle of the underdamped model's moderate-to-weak friction step
 UNDERDAMPED_TURN = 3.6
 

@@ -77,6 +77,13 @@ def fit_events(data: EventData, model: str = "dhs", nu=None, fixed=None, *, boot
             side = "both sides" if lo is None and hi is None else ("below" if lo is None else "above")
             warnings.append(f"the 95% interval of {nm} is open {side}: the events do not bound it"
                             + ("" if "Pc" in spec.fixed else "; fixing Pc (--fix Pc=...) or nu (--nu) helps"))
+    if data.kind == "ramp" and np.any(data.at_Pc):
+        uniq, inv = data.conditions()
+        share = np.bincount(inv, weights=data.at_Pc.astype(float)) / np.bincount(inv)
+        fast = int(np.count_nonzero(share > 0.5))
+        if fast:
+            warnings.append(f"{fast} of {share.size} ramp conditions have most pulls reaching Pc: there the ramp is "
+                            "fast against the escape and the adiabatic likelihood may not hold (docs/events.md)")
     if "n" in names and opt.values["n"] > 0.99 * N_MAX:
         warnings.append(f"n ran to the edge of its range ({N_MAX:g}): the law is not identified by these events")
     boot, boot_keys, boot_failed = None, [], 0

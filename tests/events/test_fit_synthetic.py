@@ -42,6 +42,9 @@ def test_ramp_recovery_with_atom_at_Pc():
     assert 20 < d.at_Pc.sum() < 300
     fr = fit_events(d, "dhs", 2.0 / 3.0, {})
     assert fr.spec.fixed["Pc"] == pytest.approx(2e-5)  # held at the atoms' recorded load
+    share = [d.at_Pc[d.rate == r].mean() for r in (1e-3, 1e-1, 3.0)]
+    fast = any("most pulls reaching Pc" in w for w in fr.warnings)
+    assert fast == (max(share) > 0.5), (share, fr.warnings)
     for name in ("delta_G_over_kT", "ln_k0"):
         ok, p = _inside(fr, name, TRUE[name])
         assert ok, (name, p)

@@ -76,6 +76,7 @@ CASES = {c["name"]: c for c in [
     *[_case(f"ud{w}_{b:g}", "underdamped", float(b), None, tau_L=t, aextra="particles: 50, flux_cycles: 100")
       for w, t in (("1", 1e-4), ("10", 1e-3), ("100", 1e-2)) for b in (10, 15, 20, 30)],
     _case("ud100_5", "underdamped", 5.0, 0.10, aextra="particles: 100, flux_cycles: 200"),
+    _case("ud100_8", "underdamped", 8.0, 0.10, aextra="particles: 100, flux_cycles: 200"),
     _case("ct5", "contact", 5.0, 0.10),
     _case("ct8", "contact", 8.0, 0.10),
 ]}

@@ -1,7 +1,7 @@
 """Calibration of the reported AMS errors over independent repeated runs, and the
 idealised-variance floor they rest on.
 
-`scripts/calibrate_ams.py` runs 400 seeds per case; these tests are its cheap version.
+`scripts/calibrate_ams.py` runs 40-400 seeds per case; these tests are its cheap version.
 Seeds are fixed, so the tests are deterministic; the bounds are binomial / sampling
 bands, not values tuned to these seeds.
 """

@@ -347,7 +347,7 @@ MODELS: dict[str, LangevinModel] = {m.name: m for m in (
                   _underdamped_runner, ams_scores=("energy", "position"), exact_method=None,
                   steps_per_cpu_s=6e7),
     LangevinModel("contact", _build_contact, Coordinate.X, Stepper.CONTACT, _dt_rate, _contact_runner,
-                  ams_scores=("projected", "position", "energy"), exact_method=None, steps_per_cpu_s=1.2e7),
+                  ams_scores=("projected", "position", "energy"), exact_method=None, steps_per_cpu_s=8e7),
     LangevinModel("contact_overdamped", _build_contact_overdamped, Coordinate.Y, Stepper.OVERDAMPED, _dt_rate,
                   _overdamped_runner, ams_scores=("position",), exact_method="mfpt_contact",
                   steps_per_cpu_s=1.5e8, calculi=(Calculus.STRATONOVICH, Calculus.ITO)),

@@ -13,6 +13,8 @@ are imported lazily by `langevin.ensemble` so a sweep compiles only what it uses
     contact.py      BAOAB in momentum with a geodesic drift for eq. A4 (`contact`:
                     position-dependent inertia m (d delta/d a)^2 and friction m a / c_f)
     lanes.py        lane compaction shared by the three (`compact_lanes`)
+    vexp.py         a vectorisable exp (our polynomial, the same bits on every machine)
+                    and `fma`, for exponentials inside lane loops (contact's O step)
 
 The landscape's force and curvature come from `contact.power_sum` (one polynomial for
 every kernel).  Every kernel compiles with the one fastmath flag set `FASTMATH` below.

@@ -25,7 +25,17 @@ Integrator (BAOAB in momentum p = mu x', H = p^2/(2 mu) + u):
     A, B as above.
 Kicks are guarded like the other steppers (divided by 1 + max(0, h^2 u''/mu - theta)).
 Walkers start at x2 with a Maxwell momentum at the local temperature, absorb at b,
-reflect elastically at the punch wall.
+reflect elastically at the punch wall (x -> 2 x_w - x, sigma -> -sigma, so the kinetic
+energy sigma^2/2 is kept).
+
+Speed (docs/langevin.md, "Speed").  The lane loop vectorises: the O step's exponential
+is `vexp` (our polynomial exp, the same bits on every machine; Intel SVML would depend
+on the CPU and runtime), the kicks are unguarded in the sweep and a lane whose guard
+would act (h^2 u'' > theta mu, only on the stiff wall under strong noise) is flagged and
+its step redone exactly in the rare pass, like a ziggurat tail.  sqrt(mu) = sqrt(eps_c)
+|Q(x)| / x^2 with the polynomial Q = x^2 D needs no square root, and one division
+1/(x Q) gives both 1/x and 1/Q: four divisions and one square root per step (there were
+ten and five, with a libm exp).
 """
 from __future__ import annotations
 
@@ -38,12 +48,7 @@ from ...contact import power_sum
 from ..rng import normal_finish, normal, took_slow_path, ziggurat_fast
 from . import FASTMATH
 from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane, restore_lanes, save_lanes
-
-
-@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
-def _du(x, c):
-    """(u'(x), u''(x)), 1/x^2 read as one division (see `power_sum`)."""
-    return power_sum.du_d2u(x, c[0], c[1], c[2], c[3], c[4])
+from .vexp import vexp
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
@@ -55,70 +60,121 @@ def effective_mass(x, e, eps):
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
-def _geodesic_mu(x, p, mu0, e, eps, tau, xmin):
-    """Geodesic A step with mu0 = mu(max(x, xmin)) known; returns (x, p, mu(max(x, xmin)))
-    at the new point, so that the next operation need not recompute it."""
-    sg = p / math.sqrt(mu0)
-    xm = x + 0.5 * tau * sg / math.sqrt(mu0)
-    xn = x + tau * sg / math.sqrt(effective_mass(max(xm, xmin), e, eps))
-    mun = effective_mass(max(xn, xmin), e, eps)
-    return xn, sg * math.sqrt(mun), mun
+def _q(x, e5, e3, e2, e1, em):
+    """Q(x) = x^2 D(x) = 5 e5 x^6 + 3 e3 x^4 + 2 e2 x^3 + e1 x^2 - em, a polynomial (no
+    division): sqrt(mu(x)) = sqrt(eps_c) |Q(x)| / x^2."""
+    x2 = x * x
+    return ((5.0 * e5 * x2 + 3.0 * e3) * x2 + 2.0 * e2 * x + e1) * x2 - em
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
-def _step_fkm(x, p, f, k, mu, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
-    """One BAOAB step from (x, p) with f = u'(x), k = u''(x), mu = mu(x) (all at max(x,
-    xmin)) known; returns (x, p, f, k, mu) at the new point (first-same-as-last: the
-    next step's first kick reuses them).  One u' and four mu evaluations per step."""
-    p -= hh * f / (1.0 + max(0.0, dt * dt * k / mu - theta))  # B
-    x, p, mu = _geodesic_mu(x, p, mu, e, eps, hh, xmin)  # A
+def _point(x, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise):
+    """At x (already floored at xmin): (u'(x), u''(x), s = sqrt(mu(x)), 1/s, 1/x) from one
+    division, w = 1/(x Q(x)): 1/x = Q w and 1/|Q| = x |w| (se = sqrt(eps_c), ise = 1/se).
+    u' and u'' are the power sum's (`contact.power_sum`) with 1/x^2 = (1/x)^2."""
+    q = _q(x, e5, e3, e2, e1, em)
+    w = 1.0 / (x * q)
+    ix = q * w
+    ix2 = ix * ix
+    x2 = x * x
+    f = 5.0 * c5 * x2 * x2 + 3.0 * c3 * x2 + 2.0 * c2 * x + c1 - cm * ix2
+    k = 20.0 * c5 * x2 * x + 6.0 * c3 * x + 2.0 * c2 + 2.0 * cm * ix2 * ix
+    return f, k, se * abs(q) * ix2, ise * x2 * x * abs(w), ix
+
+
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _half_drift(x, sg, rs, e5, e3, e2, e1, em, ise, xmin, hh):
+    """The geodesic A step for h/2 from x with sigma = p/sqrt(mu) and rs = 1/sqrt(mu(x)):
+    midpoint (RK2) for x' = sigma / sqrt(mu(x)), 1/sqrt(mu(xm)) = xm^2 / (se |Q(xm)|);
+    returns the new x (one division)."""
+    xm = max(x + (0.5 * hh) * sg * rs, xmin)
+    return x + (hh * ise) * sg * (xm * xm) / abs(_q(xm, e5, e3, e2, e1, em))
+
+
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _baoab(guard, x, p, f, k, s, rs, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise, xmin, hh, dt, theta,
+           beta, xw):
+    """One BAOAB step from (x, p) with f = u'(x), k = u''(x), s = sqrt(mu(x)) and rs = 1/s
+    (at max(x, xmin)) known; returns (x, p, f, k, s, rs, act) at the new point
+    (first-same-as-last) and whether a kick's guard acts (dt^2 u'' > theta mu).  guard (a
+    literal): True divides the kicks by 1 + max(0, dt^2 u''/mu - theta) (exactly 1 where
+    act is False, so the two agree bit for bit there); False kicks plainly (the sweep:
+    acting lanes are redone).  Four divisions and one square root per step."""
+    dt2 = dt * dt
+    act = dt2 * k > theta * (s * s)
+    if guard:
+        p -= hh * f / (1.0 + max(0.0, dt2 * k / (s * s) - theta))  # B
+    else:
+        p -= hh * f
+    sg = p * rs
+    x = _half_drift(x, sg, rs, e5, e3, e2, e1, em, ise, xmin, hh)  # A
     xc = max(x, xmin)
-    cf = math.exp(-dt * xc / mu)  # O: exact OU at fixed x
-    p = cf * p + math.sqrt(max(0.0, 1.0 - cf * cf) * mu / (beta * xc)) * z
-    x, p, mu = _geodesic_mu(x, p, mu, e, eps, hh, xmin)  # A
+    _f, _k, s, rs, ix = _point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)  # (f, k unused)
+    cf = vexp(-dt * xc * (rs * rs))  # O: exact OU at fixed x, rate x / mu
+    p = cf * (sg * s) + s * math.sqrt(max(0.0, 1.0 - cf * cf) * ix / beta) * z
+    sg = p * rs
+    x = _half_drift(x, sg, rs, e5, e3, e2, e1, em, ise, xmin, hh)  # A
     if x > xw:  # elastic wall (flat punch)
         x = 2.0 * xw - x
-        p = -p
-        mu = effective_mass(max(x, xmin), e, eps)
-    f, k = _du(max(x, xmin), c)
-    p -= hh * f / (1.0 + max(0.0, dt * dt * k / mu - theta))  # B
-    return x, p, f, k, mu
+        sg = -sg
+    f, k, s, rs, _ix = _point(max(x, xmin), c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+    p = sg * s
+    act = act | (dt2 * k > theta * (s * s))
+    if guard:
+        p -= hh * f / (1.0 + max(0.0, dt2 * k / (s * s) - theta))  # B
+    else:
+        p -= hh * f
+    return x, p, f, k, s, rs, act
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def step(x, p, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
-    """One BAOAB step (x, p) -> (x, p) with standard normal z: the chain `run_batch`
-    samples (public: langevin/ams.py steps its walkers with it)."""
-    xc = max(x, xmin)
-    f, k = _du(xc, c)
-    x, p, f, k, mu = _step_fkm(x, p, f, k, effective_mass(xc, e, eps), z, c, e, eps, xmin, hh, dt, theta, beta, xw)
+    """One (guarded) BAOAB step (x, p) -> (x, p) with standard normal z: the chain
+    `run_batch` samples (public: langevin/ams steps its walkers with it)."""
+    c5, c3, c2, c1, cm = c[0], c[1], c[2], c[3], c[4]
+    e5, e3, e2, e1, em = e[0], e[1], e[2], e[3], e[4]
+    se = math.sqrt(eps)
+    ise = 1.0 / se
+    f, k, s, rs, _ix = _point(max(x, xmin), c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+    x, p, f, k, s, rs, act = _baoab(True, x, p, f, k, s, rs, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise,
+                                    xmin, hh, dt, theta, beta, xw)
     return x, p
+
+
+#: rows of `fields` a chunked contact batch keeps per lane (x, p, f, k, s = sqrt(mu), 1/s)
+N_FIELDS = 6
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t, out_cens,
               fields, age_s, traj_s, ctl, budget):
     """`run_batch` in bounded pieces (the contract of `overdamped.run_chunk`: at most
-    `budget` swept lane-steps per call, the walkers kept in fields (5, L) = x, p, f, k,
-    mu, age_s, traj_s and ctl between calls; the chain is that of one call bit for bit).
+    `budget` swept lane-steps per call, the walkers kept in fields (6, L) = x, p, f, k,
+    sqrt(mu), 1/sqrt(mu), age_s, traj_s and ctl between calls; the chain is that of one call bit for bit).
 
-    Lane-blocked like `underdamped.run_batch`: one branch-free pass over the lanes (fast
-    ziggurat normal, one step, a flag for slow-path normals, absorption and censoring),
-    then a fix-up pass over the flagged lanes only; finished lanes are compacted away
-    once half are idle.  The chain is the same as `step` applied lane by lane."""
+    Lane-blocked, three passes per sweep: the lanes' Gaussians (the vectorised ziggurat,
+    then the exact tails of the ~1% that need one), one branch-free pass of unguarded
+    steps with a flag for acting guards, absorption and censoring, then a fix-up pass over
+    the flagged lanes only (guarded redo, absorption, refill); finished lanes are
+    compacted away once half are idle.  Each lane draws its Gaussians in the order of
+    `step` applied lane by lane (the chain is that of `step`, to rounding)."""
     L = state.shape[1]
     xmin = 0.5 * b
     hh = 0.5 * dt
-    x0c = max(x0, xmin)
-    f0, k0 = _du(x0c, c)
-    mu0 = effective_mass(x0c, e, eps)
-    flds = np.empty((5, L))  # per-lane values that move with a lane (compact_lanes)
-    x, p, fa, ka, ma = flds[0], flds[1], flds[2], flds[3], flds[4]
+    c5, c3, c2, c1, cm = c[0], c[1], c[2], c[3], c[4]
+    e5, e3, e2, e1, em = e[0], e[1], e[2], e[3], e[4]
+    se = math.sqrt(eps)
+    ise = 1.0 / se
+    f0, k0, s0, rs0, _ix = _point(max(x0, xmin), c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+    mu0 = s0 * s0
+    flds = np.empty((N_FIELDS, L))  # per-lane values that move with a lane (compact_lanes)
+    x, p, fa, ka, sa, ra = flds[0], flds[1], flds[2], flds[3], flds[4], flds[5]
     xo = np.empty(L)
     po = np.empty(L)
     age = np.zeros(L, dtype=np.int64)
     traj = np.full(L, -1, dtype=np.int64)
     raw = np.empty(L, dtype=np.uint64)
+    zz = np.empty(L)
     flag = np.zeros(L, dtype=np.uint8)
     never = IDLE_AGE
     p_th = math.sqrt(mu0 / (beta * x0))  # Maxwell at the local temperature 1/(beta x0)
@@ -126,7 +182,8 @@ def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
         x[:] = x0
         fa[:] = f0
         ka[:] = k0
-        ma[:] = mu0
+        sa[:] = s0
+        ra[:] = rs0
         started = 0
         for l in range(L):
             p[l] = p_th * normal(state, l)
@@ -144,23 +201,32 @@ def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
     while active > 0:
         if work >= budget:
             break
-        nflag = 0
-        for l in range(Le):
-            r, z, slow = ziggurat_fast(state, l)
+        nslow = 0
+        for l in range(Le):  # vectorised: the Gaussians of this sweep
+            r, zl, slow = ziggurat_fast(state, l)
+            zz[l] = zl
             raw[l] = r
+            nslow += slow
+        if nslow:  # their exact tails (~1% of draws), before the step: no step is redone for them
+            for l in range(Le):
+                if took_slow_path(raw[l]):
+                    zz[l] = normal_finish(state, l, raw[l])
+        nflag = 0
+        for l in range(Le):  # vectorised: the unguarded step, flags
             xx = x[l]
             pp = p[l]
             xo[l] = xx
             po[l] = pp
-            xx, pp, ff, kk, mm = _step_fkm(xx, pp, fa[l], ka[l], ma[l], z, c, e, eps, xmin, hh, dt, theta,
-                                           beta, xw)
+            xx, pp, ff, kk, ss, rr, act = _baoab(False, xx, pp, fa[l], ka[l], sa[l], ra[l], zz[l], c5, c3, c2, c1,
+                                                 cm, e5, e3, e2, e1, em, se, ise, xmin, hh, dt, theta, beta, xw)
             fa[l] = ff
             ka[l] = kk
-            ma[l] = mm
+            sa[l] = ss
+            ra[l] = rr
             a = age[l] + 1
             age[l] = a
-            fl = slow | (xx <= b) | (a >= n_max)
-            flag[l] = fl
+            fl = act | (xx <= b) | (a >= n_max)
+            flag[l] = fl | (np.uint8(act) << np.uint8(1))
             nflag += fl
             x[l] = xx
             p[l] = pp
@@ -176,15 +242,15 @@ def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
                 p[l] = 0.0
                 fa[l] = f0
                 ka[l] = k0
-                ma[l] = mu0
+                sa[l] = s0
+                ra[l] = rs0
                 age[l] = -never
                 continue
-            if took_slow_path(raw[l]):  # redo the step with the exact normal
-                z = normal_finish(state, l, raw[l])
-                xc = max(xo[l], xmin)
-                fo, ko = _du(xc, c)
-                x[l], p[l], fa[l], ka[l], ma[l] = _step_fkm(xo[l], po[l], fo, ko, effective_mass(xc, e, eps), z, c, e, eps,
-                                                            xmin, hh, dt, theta, beta, xw)
+            if flag[l] & 2:  # a guard acts: redo the step with the guarded kicks
+                fo, ko, so, ro, _ix = _point(max(xo[l], xmin), c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+                x[l], p[l], fa[l], ka[l], sa[l], ra[l], _act = _baoab(True, xo[l], po[l], fo, ko, so, ro, zz[l], c5,
+                                                                      c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise,
+                                                                      xmin, hh, dt, theta, beta, xw)
             hit = x[l] <= b
             if hit or age[l] >= n_max:
                 i = traj[l]
@@ -194,7 +260,8 @@ def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
                 p[l] = p_th * normal(state, l)
                 fa[l] = f0
                 ka[l] = k0
-                ma[l] = mu0
+                sa[l] = s0
+                ra[l] = rs0
                 started, idled = refill_lane(l, traj, age, started, n_traj)
                 active -= idled
         if active > 0 and active * 2 <= Le and Le > 8:
@@ -203,8 +270,7 @@ def run_chunk(state, c, e, x0, b, xw, beta, eps, dt, n_max, n_traj, theta, out_t
     return steps
 
 
-#: rows of `fields` a chunked contact batch keeps per lane (x, p, f, k, mu)
-N_FIELDS = 5
+
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)

@@ -47,6 +47,16 @@ THETA = 0.5  # step guard threshold (dt k): never reached where kdt is auto-chos
 #: 0.7% up to kdt = 0.2 and within 0.3% at 0.05; Euler + bridge has bias ~ -0.24 kdt)
 KDT = {"heun": 0.05, "euler": 0.02, "baoab": 0.05}
 
+#: `underdamped` at weak friction (dt = KDT_BAOAB_WEAK / omega, omega = sqrt(k_scale / eps)):
+#: omega dt at max_bias = 0.005, scaled linearly with max_bias, at most KDT_BAOAB_WEAK_MAX.
+#: Measured against mfpt_underdamped (scripts/bias_underdamped.py, docs/langevin.md "Time
+#: step of the underdamped model"), sphere P/Pc = 0.5 at omega_b tau_L = 113 and 30, 4 and
+#: 6 kT: the rate bias grows about linearly in omega dt, -0.4% (+-0.4%) at 0.1, -0.6 to
+#: -0.8% at 0.2, -1.2 to -1.7% at 0.3-0.4, -4% at 0.6; the strong-friction side
+#: (dt = 2 eps KDT["baoab"], omega_b tau_L < ~0.5) is unchanged.
+KDT_BAOAB_WEAK = 0.1
+KDT_BAOAB_WEAK_MAX = 0.4
+
 
 class Calculus(enum.Enum):
     """How multiplicative noise is read (docs/physics.md, "Stratonovich, not Ito").  Only
@@ -148,6 +158,8 @@ class LangevinModel:
     #: measured brute-force trajectory-steps per CPU second (scripts/bench_langevin.py)
     steps_per_cpu_s: float
     calculi: tuple[Calculus, ...] = (Calculus.STRATONOVICH,)
+    #: dt: auto from max_bias directly (model units), where the kdt route does not fit
+    dt_auto: Callable[[LangevinProblem, float], float] | None = None
 
     @property
     def inertial(self) -> bool:
@@ -270,10 +282,22 @@ def _dt_underdamped(problem: LangevinProblem, kdt: float) -> float:
     return kdt * min(problem.eps * 2.0, 1.0 / omega)
 
 
+def _dt_underdamped_auto(problem: LangevinProblem, max_bias: float) -> float:
+    """dt: auto of `underdamped`: min(2 eps kdt_s, kdt_w / omega), kdt_s the BAOAB kdt of
+    `choose_dt` (strong friction), kdt_w = KDT_BAOAB_WEAK max_bias / 0.005 (weak friction,
+    measured: see KDT_BAOAB_WEAK)."""
+    kdt_s = min(KDT["baoab"] * math.sqrt(max_bias / 0.005), 0.2)
+    kdt_w = min(KDT_BAOAB_WEAK * max_bias / 0.005, KDT_BAOAB_WEAK_MAX)
+    omega = math.sqrt(problem.k_scale / problem.eps)
+    return min(kdt_s * problem.eps * 2.0, kdt_w / omega)
+
+
 def choose_dt(problem: LangevinProblem, opts) -> float:
     """Time step in model units (explicit opts.dt is in seconds)."""
     if opts.dt is not None:
         return opts.dt / problem.time_unit
+    if problem.model.dt_auto is not None:
+        return problem.model.dt_auto(problem, opts.max_bias)
     scheme = "baoab" if problem.model.inertial else opts.scheme
     kdt = KDT[scheme] * math.sqrt(opts.max_bias / 0.005) if scheme != "euler" else KDT["euler"] * opts.max_bias / 0.005
     kdt = min(kdt, 0.2 if scheme != "euler" else 0.1)
@@ -345,7 +369,7 @@ MODELS: dict[str, LangevinModel] = {m.name: m for m in (
                   _overdamped_runner, ams_scores=("position",), exact_method="mfpt", steps_per_cpu_s=2.0e8),
     LangevinModel("underdamped", _build_underdamped, Coordinate.X, Stepper.UNDERDAMPED, _dt_underdamped,
                   _underdamped_runner, ams_scores=("energy", "position"), exact_method=None,
-                  steps_per_cpu_s=6e7),
+                  steps_per_cpu_s=2e8, dt_auto=_dt_underdamped_auto),
     LangevinModel("contact", _build_contact, Coordinate.X, Stepper.CONTACT, _dt_rate, _contact_runner,
                   ams_scores=("projected", "position", "energy"), exact_method=None, steps_per_cpu_s=8e7),
     LangevinModel("contact_overdamped", _build_contact_overdamped, Coordinate.Y, Stepper.OVERDAMPED, _dt_rate,

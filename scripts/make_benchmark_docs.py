@@ -4,7 +4,8 @@
 
 Each scripts/bench_*.py writes docs/benchmarks/<script>.json (its tables, the machine, the
 load average at start and end, the date).  This script renders one section per file, in
-the order of ORDER (then any others alphabetically), stating the machine and the load the
+the order of ORDER (then any others alphabetically: a new benchmark needs no change here, an entry in
+TITLES and PAGES only names it), stating the machine and the load the
 numbers were measured under.  --check exits 1 if the page is not what the JSON files give.
 """
 from __future__ import annotations
@@ -18,10 +19,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _benchjson import ROOT, Table  # noqa: E402
 
-ORDER = ["bench_langevin", "bench_accuracy", "bench_rare", "bench_analytic", "bench_underdamped", "bench_systems",
-         "bench_scaling"]
+ORDER = ["bench_langevin", "bias_underdamped", "bench_accuracy", "bench_rare", "bench_analytic", "bench_underdamped",
+         "bench_systems", "bench_scaling"]
 TITLES = {
     "bench_langevin": "Langevin engine throughput against plain baselines",
+    "bias_underdamped": "Underdamped (BAOAB) time-step bias against the exact solver",
     "bench_accuracy": "Langevin accuracy: time step, crossing correction, geometries",
     "bench_rare": "Rare events: AMS against brute force",
     "bench_analytic": "Deterministic methods: kramers and mfpt",
@@ -30,8 +32,8 @@ TITLES = {
     "bench_scaling": "Sweep machinery: workers, shards, merge",
 }
 PAGES = {  # where the engine is described (relative to docs/)
-    "bench_langevin": "langevin.md", "bench_accuracy": "langevin.md", "bench_rare": "rare-events.md",
-    "bench_analytic": "rates.md", "bench_underdamped": "rates.md",
+    "bench_langevin": "langevin.md", "bias_underdamped": "langevin.md", "bench_accuracy": "langevin.md",
+    "bench_rare": "rare-events.md", "bench_analytic": "rates.md", "bench_underdamped": "rates.md",
     "bench_systems": "systems.md", "bench_scaling": "cluster.md",
 }
 

@@ -51,8 +51,8 @@ KDT = {"heun": 0.05, "euler": 0.02, "baoab": 0.05}
 #: omega dt at max_bias = 0.005, scaled linearly with max_bias, at most KDT_BAOAB_WEAK_MAX.
 #: Measured against mfpt_underdamped (scripts/bias_underdamped.py, docs/langevin.md "Time
 #: step of the underdamped model"), sphere P/Pc = 0.5 at omega_b tau_L = 113 and 30, 4 and
-#: 6 kT: the rate bias grows about linearly in omega dt, -0.4% (+-0.4%) at 0.1, -0.6 to
-#: -0.8% at 0.2, -1.2 to -1.7% at 0.3-0.4, -4% at 0.6; the strong-friction side
+#: 6 kT: the rate bias grows about linearly in omega dt, -0.38% / -0.33% (+-0.40%) at 0.1 (4 /
+#: 6 kT), -0.8 / -1.0% at 0.2, -1.2 / -1.3% at 0.3, -1.3 / -2.5% at 0.4, -4% at 0.6; the strong-friction side
 #: (dt = 2 eps KDT["baoab"], omega_b tau_L < ~0.5) is unchanged.
 KDT_BAOAB_WEAK = 0.1
 KDT_BAOAB_WEAK_MAX = 0.4

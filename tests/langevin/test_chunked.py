@@ -38,6 +38,9 @@ def _row(cfg, control=None):
 def _same(a, b):
     assert a.keys() == b.keys()
     for k in a:
+        if isinstance(a[k], dict):  # e.g. _censoring: compare the values (tobytes would compare pointers)
+            assert repr(a[k]) == repr(b[k]), k
+            continue
         x, y = np.asarray(a[k]), np.asarray(b[k])
         assert x.dtype == y.dtype and x.tobytes() == y.tobytes(), k
 

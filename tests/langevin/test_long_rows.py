@@ -21,9 +21,11 @@ from noisecontact.sweep.executors import SerialPool
 from noisecontact.sweep.run import run_sweep
 from noisecontact.testing import config_yaml, build_config
 
-#: one overdamped row of a few seconds (~2500 events at 5 kT)
+#: one overdamped row of several seconds (~15600 events at 5 kT: 7e8 steps, ~7 s on a quiet
+#: core at 110 M steps/s; at target 0.02 it finished in 1.1 s, before its first periodic
+#: checkpoint at ~2 s, once the machine was quiet)
 ONE_ROW = config_yaml(name="long", load=[0.5], noise={"barrier_over_kT": [5]}, method=["langevin"], seed=3,
-                      langevin={"target_rel_error": 0.02, "batch_trajectories": 1024})
+                      langevin={"target_rel_error": 0.008, "batch_trajectories": 1024})
 #: rows whose kernel calls would never return without a step budget (dt = 1e-12 s)
 ENDLESS = config_yaml(name="endless", load=[0.5], noise={"barrier_over_kT": [4, 5]}, method=["langevin"], seed=3,
                       langevin={"dt": 1e-12})

@@ -16,7 +16,7 @@ import numpy as np
 
 import yaml
 
-from .errors import ConfigError
+from .errors import ConfigError, InputError
 from .rows import MAX_GRID_ROWS
 
 _MERGE_TAG = "tag:yaml.org,2002:merge"
@@ -158,6 +158,21 @@ def decode_config(data: bytes, source: str = "config") -> str:
         line = data[: exc.start].count(b"\n") + 1
         raise ConfigError("", f"{source}: not UTF-8 text (byte 0x{data[exc.start]:02x} on line {line}); "
                               "save the config as UTF-8") from None
+
+
+def read_table_text(path) -> str:
+    """The text of a CSV table given where an HDF5 results file is also accepted (`collapse`,
+    `fit-events`): InputError (one line) for an unreadable, binary or non-UTF-8 file."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+    if b"\x00" in raw[:4096]:
+        raise InputError(f"{path}: a binary file, neither an HDF5 results file nor a CSV table")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not UTF-8 text, neither an HDF5 results file nor a CSV table") from None
 
 
 def load_yaml(text: str):

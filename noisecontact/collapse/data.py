@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 
 from ..errors import InputError
-from ..readers import clip
+from ..readers import clip, read_table_text
 
 #: K and 1/K of a CSV row must both be normal floats (K = 1e-320 gives 1/K = inf and a singular fit)
 CSV_NOISE_RANGE = (1e-300, 1e300)
@@ -177,19 +177,6 @@ def from_results(path, method=None, use_stderr=True) -> RateTable:
                      constants=constants, notes=tuple(notes))
 
 
-def _read_text(path: Path) -> str:
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-    if b"\x00" in raw[:4096]:
-        raise InputError(f"{path}: a binary file, neither an HDF5 results file nor a CSV table")
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not UTF-8 text, neither an HDF5 results file nor a CSV table") from None
-
-
 def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=None, stderr_col=None,
              use_stderr=True) -> RateTable:
     """Read a CSV table with a header row.
@@ -199,7 +186,7 @@ def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=N
     as rate).  Lines starting with '#' are comments; delimiter comma, semicolon or tab.
     """
     path = Path(path)
-    text = _read_text(path)
+    text = read_table_text(path)
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{path}: empty table (expected a header row and data rows)")

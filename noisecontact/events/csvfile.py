@@ -18,28 +18,16 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..readers import read_table_text
 from .data import EventData, noise_weights
 
 CLAMP = ("load", "lifetime", "censored")
 RAMP = ("loading_rate", "rupture_load", "start_load", "at_Pc")
 
 
-def _text(path: Path) -> str:
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-    if b"\x00" in raw[:4096]:
-        raise InputError(f"{path}: a binary file, neither an HDF5 results file nor a CSV table")
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not UTF-8 text, neither an HDF5 results file nor a CSV table") from None
-
-
 def read_csv_events(path, *, m=None, tau_L=None) -> EventData:
     path = Path(path)
-    text = _text(path)
+    text = read_table_text(path)
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{path}: empty table (expected a header row and one row per event)")

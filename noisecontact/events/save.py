@@ -10,63 +10,40 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import shutil
-from pathlib import Path
 
 import h5py
 import numpy as np
 
 from .._version import __version__
-from ..errors import InputError, RunError
-from ..store.layout import FailSoftFile, disk_error, publish, temp_path
-from ..store.reader import open_results_file
+from ..errors import InputError
+from ..store.fits import edit_in_copy
 
 GROUP = "fit_events"
 
 
 def save_event_fit(path, d: dict, method: str) -> str:
     """Write the fit `d` (EventFit.to_dict) under /fit_events/<label>/<method>; returns the key."""
-    path = Path(path)
-    open_results_file(path).close()
-    tmp = temp_path(path, "save")
     key = f"{GROUP}/{d['label']}/{method}"
-    try:
-        shutil.copyfile(path, tmp)
-        shutil.copymode(path, tmp)
-        fh = FailSoftFile(tmp, create=False)
-        try:
-            with h5py.File(fh, "r+") as h5:
-                if key in h5:
-                    del h5[key]
-                g = h5.require_group(key)
-                g.attrs["json"] = json.dumps(d, allow_nan=False)
-                g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-                g.attrs["noisecontact_version"] = __version__
-                g.attrs["model"] = d["model"]
-                for name, p in d["parameters"].items():
-                    g.attrs[name] = np.nan if p["value"] is None else p["value"]
-                    g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
-                    g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
-                                                      np.nan if p["ci_high"] is None else p["ci_high"]])
-                    g.attrs[f"{name}_fixed"] = p["fixed"]
-                for k in ("log_likelihood", "aic", "n_events", "n_censored"):
-                    g.attrs[k] = np.nan if d[k] is None else d[k]
-                fh.check()
-                h5.flush()
-            fh.fsync()
-        finally:
-            fh.close()
-        publish(tmp, path)
-    except BaseException as exc:
-        tmp.unlink(missing_ok=True)
-        disk = disk_error(exc)
-        if disk is not None:
-            why = (disk.strerror or str(disk)).lower()
-            raise RunError(f"{why} while saving the fit into a copy of {path}; {path} is unchanged "
-                           f"(saving needs free space for a copy of it); free space and rerun") from exc
-        if isinstance(exc, OSError):
-            raise RunError(f"cannot save the fit into {path}: {exc.strerror or exc}; {path} is unchanged") from exc
-        raise
+
+    def write(h5, check):
+        if key in h5:
+            del h5[key]
+        g = h5.require_group(key)
+        g.attrs["json"] = json.dumps(d, allow_nan=False)
+        g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        g.attrs["noisecontact_version"] = __version__
+        g.attrs["model"] = d["model"]
+        for name, p in d["parameters"].items():
+            g.attrs[name] = np.nan if p["value"] is None else p["value"]
+            g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
+            g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
+                                              np.nan if p["ci_high"] is None else p["ci_high"]])
+            g.attrs[f"{name}_fixed"] = p["fixed"]
+        for k in ("log_likelihood", "aic", "n_events", "n_censored"):
+            g.attrs[k] = np.nan if d[k] is None else d[k]
+        check()
+
+    edit_in_copy(path, write)
     return "/" + key
 
 

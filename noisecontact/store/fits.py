@@ -37,19 +37,34 @@ def save_fits(path, fits, method) -> list[str]:
     (`.<name>.save-<pid>.tmp`, written through `FailSoftFile`), which is fsync'd and
     renamed over the file atomically.  A failure (a full disk, a kill) leaves the file
     exactly as it was and removes the copy; a full disk raises `RunError` (one line)."""
+    keys = []
+
+    def write(h5, check):
+        for fit in fits:
+            keys.append(_write_fit(h5, fit, method))
+            check()
+
+    edit_in_copy(path, write)
+    return keys
+
+
+def edit_in_copy(path, write) -> None:
+    """Apply `write(h5, check)` to a copy of the results file `path` and rename the copy
+    over it: the file is never modified in place.  The copy (`.<name>.save-<pid>.tmp`,
+    written through `FailSoftFile`; `check()` raises the first failed write) is fsync'd
+    before the atomic rename; any failure removes it and leaves `path` exactly as it was,
+    a full disk or another OSError as a one-line `RunError`.  Used by `collapse --save`
+    and `fit-events --save`."""
     path = Path(path)
     open_results_file(path).close()  # ours, readable (InputError otherwise)
     tmp = temp_path(path, "save")
-    keys = []
     try:
         shutil.copyfile(path, tmp)
         shutil.copymode(path, tmp)
         fh = FailSoftFile(tmp, create=False)
         try:
             with h5py.File(fh, "r+") as h5:
-                for fit in fits:
-                    keys.append(_write_fit(h5, fit, method))
-                    fh.check()
+                write(h5, fh.check)
                 h5.flush()
             fh.fsync()
         finally:
@@ -65,7 +80,6 @@ def save_fits(path, fits, method) -> list[str]:
         if isinstance(exc, OSError):
             raise RunError(f"cannot save the fit into {path}: {exc.strerror or exc}; {path} is unchanged") from exc
         raise
-    return keys
 
 
 def _write_fit(h5, fit, method) -> str:

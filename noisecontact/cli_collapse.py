@@ -11,6 +11,7 @@ from pathlib import Path
 import click
 
 from .errors import InputError
+from .readers import split_fix_item
 
 FIXABLE = ("n", "sigma1", "Pc", "B", "ln_nu0")
 
@@ -18,11 +19,7 @@ FIXABLE = ("n", "sigma1", "Pc", "B", "ln_nu0")
 def _parse_fix(items, table, model) -> dict:
     fixed = {}
     for item in items:
-        if "=" not in item:
-            raise InputError(f"--fix {item!r}: expected NAME=VALUE with NAME one of {', '.join(FIXABLE)}")
-        name, value = (s.strip() for s in item.split("=", 1))
-        if name not in FIXABLE:
-            raise InputError(f"--fix {item!r}: unknown parameter {name!r}; allowed: {', '.join(FIXABLE)}")
+        name, value = split_fix_item(item, FIXABLE)
         if name in fixed:
             raise InputError(f"--fix {name} is given twice")
         if name == "sigma1" and model == "barrier":

@@ -9,6 +9,7 @@ import math
 import click
 
 from .errors import InputError
+from .readers import split_fix_item
 
 FIX_NAMES = ("n", "nu", "Pc", "delta_G_over_kT", "ln_k0", "s", "sigma1")
 
@@ -17,11 +18,7 @@ def parse_event_fix(items) -> dict:
     """--fix NAME=VALUE items -> {name: value} (nu becomes n = 1/nu; Pc a magnitude)."""
     fixed = {}
     for item in items:
-        if "=" not in item:
-            raise InputError(f"--fix {item!r}: expected NAME=VALUE with NAME one of {', '.join(FIX_NAMES)}")
-        name, value = (s.strip() for s in item.split("=", 1))
-        if name not in FIX_NAMES:
-            raise InputError(f"--fix {item!r}: unknown parameter {name!r}; allowed: {', '.join(FIX_NAMES)}")
+        name, value = split_fix_item(item, FIX_NAMES)
         try:
             v = float(value)
         except ValueError:

@@ -175,6 +175,17 @@ def read_table_text(path) -> str:
         raise InputError(f"{path}: not UTF-8 text, neither an HDF5 results file nor a CSV table") from None
 
 
+def split_fix_item(item: str, allowed) -> tuple[str, str]:
+    """One `--fix NAME=VALUE` item of `collapse` or `fit-events` -> (name, value text);
+    InputError (one line) unless NAME is one of `allowed`."""
+    if "=" not in item:
+        raise InputError(f"--fix {item!r}: expected NAME=VALUE with NAME one of {', '.join(allowed)}")
+    name, value = (s.strip() for s in item.split("=", 1))
+    if name not in allowed:
+        raise InputError(f"--fix {item!r}: unknown parameter {name!r}; allowed: {', '.join(allowed)}")
+    return name, value
+
+
 def load_yaml(text: str):
     """The data of one YAML document (safe types plus YAML 1.2 floats, see ConfigLoader).
     ConfigError on malformed YAML (with its line and column), on a key given twice in one

@@ -23,7 +23,7 @@ THIS = Path(__file__).resolve().relative_to(ROOT).as_posix()
 #: only to look for them and is exempt from the search
 OUTSIDE = ("NOTES.md", "../shared", "docs/sections")
 
-README_MAX_LINES = 200
+README_MAX_LINES = 90  # the front door: what, two commands, a tour, links (emcee's is 57)
 
 
 @lru_cache(maxsize=None)
@@ -243,14 +243,18 @@ def test_readme_is_short_and_keeps_the_quick_start():
         assert "python -m pytest -q -n auto" in ci.read_text(encoding="utf-8")
 
 
-def test_readme_lists_every_method():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+def test_methods_page_lists_every_method_and_readme_names_them():
     from noisecontact.methods import known_methods
 
     names = known_methods()
     assert names
-    missing = [n for n in names if f"| `{n}` |" not in text]
-    assert not missing, f"methods missing from the README's methods table: {missing}"
+    page = (ROOT / "docs" / "methods.md").read_text(encoding="utf-8")
+    missing = [n for n in names if f"| `{n}` |" not in page]
+    assert not missing, f"methods missing from the table in docs/methods.md: {missing}"
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    missing = [n for n in names if f"`{n}`" not in readme]
+    assert not missing, f"methods the README's tour does not name: {missing}"
+    assert "(docs/methods.md)" in readme
 
 
 # --- docs/benchmarks.md is generated ---------------------------------------------------

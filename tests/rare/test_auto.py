@@ -116,8 +116,9 @@ def test_auto_on_the_inertial_contact_model():
     """`contact` has no quadrature: brute force at 3 kT_c, AMS (projected score) at
     20 kT_c, each the serving method's own number.  The AMS point is checked against two
     estimates computed here at the same K on other random streams: a precise
-    projected-score AMS (target 3%, se ~0.023: as precise as the reference this test once
-    copied from README), within 3 combined standard errors; and that reference against a
+    projected-score AMS (target 6%, se ~0.05, against the served point's ~0.06-0.14: the
+    3% reference this test once used cost 9.7 CPU-s against 2.6), within 3 combined
+    standard errors; and that reference against a
     position-score AMS (another reaction coordinate: AMS is unbiased for any score, so
     a bias of the projected score shows as a disagreement), within 3 combined se."""
     from rare_helpers import contact_K
@@ -136,9 +137,9 @@ def test_auto_on_the_inertial_contact_model():
         cols = get_method("ams").run(c, c.grid()).columns
         return float(cols["log_rate"][0]), float(cols["log_rate_stderr"][0])
 
-    ref, ref_se = ams_at(target=0.03, seed=3)
+    ref, ref_se = ams_at(target=0.06, seed=3)
     pos, pos_se = ams_at(target=0.15, seed=2, aextra="score: position")
-    assert ref_se < 0.03 and pos_se < 0.2
+    assert ref_se < 0.06 and pos_se < 0.2
     got, got_se = res.columns["log_rate"][1], res.columns["log_rate_stderr"][1]
     assert abs(got - ref) <= 3 * math.hypot(got_se, ref_se), (got, got_se, ref, ref_se)
     assert abs(pos - ref) <= 3 * math.hypot(pos_se, ref_se), (pos, pos_se, ref, ref_se)

@@ -19,12 +19,16 @@ pytestmark = pytest.mark.slow
 
 
 def test_reported_errors_cover_the_exact_rate():
-    """40 runs of the overdamped sphere at 8 kT_eff (target 15%, 20 replicas of N = 80)
-    against the exact MFPT.  Measured with 400 seeds and the former 10-replica pilot: 95%
-    interval coverage 0.970, rms t 0.965.  Bounds: coverage of the 95% Student-t interval
-    >= 34/40 (P < 1% for a calibrated interval, binomial), rms t in [0.7, 1.3] (its
-    sampling spread is ~0.11 for 40 values), |mean t| < 0.5 (~3 se of a mean of 40)."""
-    cfg = make_config(8.0, target=0.15, aextra="particles: 50, flux_cycles: 100")
+    """40 runs of the overdamped sphere at 8 kT_eff (target 15%, 20 replicas of N = 80 and
+    80 flux cycles; every run stops at the 20-replica pilot) against the exact MFPT.
+    Measured over 200 seeds: 95% interval coverage 0.960, rms t 0.98, mean t +0.04
+    (seeds 0-39: rms t 1.07).  The flux stage is 50 cycles per 50 particles (was 100:
+    the flux run was 63% of the steps, the test half as costly now, 0.21 CPU-s per run
+    instead of 0.38; the AMS stage and the asserted statistics are unchanged).  Bounds:
+    coverage of the 95% interval >= 34/40 (P < 1% for a calibrated interval, binomial),
+    rms t in [0.7, 1.3] (its sampling spread is ~0.11 for 40 values), |mean t| < 0.5 (~3 se
+    of a mean of 40)."""
+    cfg = make_config(8.0, target=0.15, aextra="particles: 50, flux_cycles: 50")
     rows = cfg.grid()
     exact = exact_log_rate(cfg)[0]
     lopts, aopts = cfg.section("langevin"), cfg.section("ams")
@@ -114,6 +118,9 @@ def test_driver_error_bars_are_calibrated_on_a_known_law(monkeypatch, lam, exces
     exact = -(math.log(rs.dt) + log_T_steps + math.log(rs.problem.time_unit))
     rng = np.random.default_rng(7)
     monkeypatch.setattr(driver, "run_replica", lambda *a, **k: rep(rng))
+    # the row's set-up is a deterministic function of the row (its MFPT quadrature and level
+    # grid were half of this test's CPU time, 800 times the same): computed once
+    monkeypatch.setattr(driver, "prepare_ams_row", lambda *a, **k: rs)
     z = []
     for seed in range(800):
         r = driver.run_ams_row(cfg.setup, lopts, aopts, seed, 0, s, K)

@@ -232,6 +232,23 @@ def write_docs(data: dict) -> int:
     return 0
 
 
+def _save(path: Path, n, case, target, cfg, ref, ref_err, kind, t0, runs, partial=False) -> dict:
+    """Merge case `n` (its runs so far and their summary) into the JSON at `path`; a
+    `partial` entry (an interrupted case: the seeds finished so far) says so."""
+    s = summarise(runs, ref)
+    data = load(path)
+    data[n] = dict(model=case["model"], bkt=case["bkt"], target=target, tau_L=case["tau_L"],
+                   aextra=case["aextra"], damping_ratio=runs[0]["damping_ratio"], reference=ref,
+                   reference_rel_error=ref_err, reference_kind=kind,
+                   min_replicas=cfg.section("ams").min_replicas, wall_s=time.perf_counter() - t0,
+                   summary=s, runs=runs, **({"partial": True} if partial else {}))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    tmp.replace(path)
+    return s
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=40, help="runs (seeds) per case (default 40)")
@@ -270,16 +287,12 @@ def main(argv=None):
             cfg = calibration_config(case, target)
             ref, ref_err, kind = reference(case, cfg)
             t0 = time.perf_counter()
-            runs = list(pool.map(one, [(case, target, s) for s in range(a.runs)]))
-            s = summarise(runs, ref)
-            data = load(a.json)
-            data[n] = dict(model=case["model"], bkt=case["bkt"], target=target, tau_L=case["tau_L"],
-                           aextra=case["aextra"], damping_ratio=runs[0]["damping_ratio"], reference=ref,
-                           reference_rel_error=ref_err, reference_kind=kind,
-                           min_replicas=cfg.section("ams").min_replicas, wall_s=time.perf_counter() - t0,
-                           summary=s, runs=runs)
-            a.json.parent.mkdir(parents=True, exist_ok=True)
-            a.json.write_text(json.dumps(data, indent=1))
+            runs = []
+            for r in pool.map(one, [(case, target, s) for s in range(a.runs)]):
+                runs.append(r)
+                if len(runs) < a.runs and len(runs) % 5 == 0 and len(runs) >= 10:
+                    _save(a.json, n, case, target, cfg, ref, ref_err, kind, t0, runs, partial=True)
+            s = _save(a.json, n, case, target, cfg, ref, ref_err, kind, t0, runs)
             print(f"{n}: rms z {s['rms_z']:.3f} (calibrated: {s['rms_z_expected']:.3f}) mean z {s['mean_z']:+.2f} "
                   f"max |z| {s['max_abs_z']:.2f} spread/se {s['spread_ratio']:.2f} cover {s['cover']:.3f} "
                   f"replicas {s['replicas']:.1f} steps {s['steps']:.3g} wall {time.perf_counter() - t0:.0f} s",

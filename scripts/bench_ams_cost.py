@@ -77,6 +77,58 @@ def estimate(cfg, calibrated=True) -> tuple[float, float]:
     return est, dr
 
 
+#: (model, tau_L s, noise kind, value, target): near auto's brute-force / AMS crossover
+AUTO_POINTS = [
+    ("underdamped", 1e-4, "barrier_over_kT", 8.0, 0.1),
+    ("underdamped", 1e-3, "barrier_over_kT", 10.0, 0.1),
+    ("underdamped", 0.01, "barrier_over_kT", 10.0, 0.1),
+    ("contact", 0.01, "kT_c", 12.0, 0.1),
+]
+
+
+def auto_check(points, seeds: int, json_path: Path | None) -> int:
+    """`--auto`: at each point, auto's two stochastic estimates (`langevin_cost`,
+    `ams_cost`, CPU-s) against both methods run for real (CPU-s and steps, mean over
+    seeds, in this process, so the ratio of the two speeds holds under load), and whether
+    auto's choice (`stochastic_choice`) is the measured cheaper one."""
+    from noisecontact.methods.ams import ams_cost
+    from noisecontact.methods.auto import stochastic_choice
+    from noisecontact.methods.langevin import langevin_cost
+
+    out = []
+    print(f"{'model':<12} {'wb tauL':>8} {'kT':>4} {'target':>6} | {'bf est':>7} {'bf meas':>7} {'ratio':>5} "
+          f"{'bf M/s':>6} | {'ams est':>7} {'ams meas':>8} {'ratio':>5} {'ams M/s':>7} | auto  cheaper")
+    for model, tau_L, kind, value, target in points:
+        cfg = point_config(model, tau_L, kind, value, target)
+        rows = cfg.grid()
+        _, dr = estimate(cfg)
+        est = dict(langevin=float(langevin_cost(cfg, rows)[0]), ams=float(ams_cost(cfg, rows)[0]))
+        pick = str(stochastic_choice(cfg, rows)[0][0])
+        rec = dict(model=model, tau_L=tau_L, damping_ratio=dr, kind=kind, value=value, target=target,
+                   est_cpu_s=est, auto=pick)
+        for m in ("langevin", "ams"):
+            cpu, steps = [], []
+            for seed in range(1, seeds + 1):
+                c = point_config(model, tau_L, kind, value, target, seed=seed)
+                t0 = time.process_time()
+                cols = get_method(m).run(c, c.grid()).columns
+                cpu.append(time.process_time() - t0)
+                steps.append(float(cols["n_steps"][0]))
+            rec[m] = dict(cpu_s=float(np.mean(cpu)), steps=float(np.mean(steps)), cpu_all=cpu, steps_all=steps,
+                          steps_per_cpu_s=float(np.sum(steps) / np.sum(cpu)))
+        cheaper = min(("langevin", "ams"), key=lambda m: rec[m]["cpu_s"])
+        rec["cheaper"] = cheaper
+        out.append(rec)
+        if json_path:
+            json_path.write_text(json.dumps(out, indent=1))
+        bf, am = rec["langevin"], rec["ams"]
+        print(f"{model:<12} {dr:8.3g} {value:4.0f} {target:6.2f} | {est['langevin']:7.3g} {bf['cpu_s']:7.3g} "
+              f"{bf['cpu_s'] / est['langevin']:5.2f} {bf['steps_per_cpu_s'] / 1e6:6.0f} | {est['ams']:7.3g} "
+              f"{am['cpu_s']:8.3g} {am['cpu_s'] / est['ams']:5.2f} {am['steps_per_cpu_s'] / 1e6:7.1f} | "
+              f"{pick:<5} {cheaper}", flush=True)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
     ap.add_argument("--estimate-only", action="store_true")
@@ -84,7 +136,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=2, help="seeds per point (steps averaged)")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--points", type=str, default=None, help="comma-separated indices into POINTS (default: all)")
+    ap.add_argument("--auto", action="store_true",
+                    help="auto's brute-force / AMS choice against both methods measured (AUTO_POINTS)")
     args = ap.parse_args(argv)
+    if args.auto:
+        pts = AUTO_POINTS if args.points is None else [AUTO_POINTS[int(i)] for i in args.points.split(",")]
+        return auto_check(pts, args.seeds, args.json)
     out = []
     print(f"{'model':<12} {'wb tauL':>8} {'kT':>5} {'target':>6} {'est steps':>10} {'meas steps':>10} "
           f"{'meas/est':>8} {'reps':>5} {'se':>6} {'Msteps/CPU-s':>12}")

@@ -179,6 +179,8 @@ def table(data: dict) -> str:
         s = d["summary"]
         dr = f"{d['damping_ratio']:.3g}" if d["model"] in ("underdamped", "contact") else "-"
         zm = s["mean_dev"] / math.hypot(s["mean_dev_se"], d["reference_rel_error"])
+        if d.get("partial"):
+            name = f"{name} (interrupted)"
         out.append(f"| {name} | {d['model']} | {dr} | {d['bkt']:g} | {d['target']:g} | {s['runs']} | "
                    f"{d['reference_kind']} ({d['reference_rel_error']:.1g}) | {s['replicas']:.1f} | "
                    f"{s['mean_dev']:+.3f} +- {s['mean_dev_se']:.3f} ({zm:+.1f}) | {s['rms_z']:.2f} | {s['mean_z']:+.2f} | {s['max_abs_z']:.2f} | {s['beyond_3se']} | "
@@ -209,6 +211,8 @@ def cost_table(data: dict, calibrated: bool = True) -> str:
         var = float(np.mean([r["replicas"] * r["se_jk"] ** 2 for r in runs]))
         st = float(np.mean([r["steps"] for r in runs]))
         dr = f"{d['damping_ratio']:.3g}" if d["model"] in ("underdamped", "contact") else "-"
+        if d.get("partial"):
+            name = f"{name} (interrupted)"
         out.append(f"| {name} | {d['model']} | {dr} | {d['bkt']:g} | {d['target']:g} | "
                    f"{d['summary']['replicas']:.1f} | {spr:.3g} | {c['per_replica']:.3g} | {spr / c['per_replica']:.2f} | "
                    f"{var:.3g} | {c['relvar']:.3g} | {var / c['relvar']:.2f} | {st:.3g} | {est:.3g} | {st / est:.2f} |")

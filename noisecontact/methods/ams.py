@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..langevin.ams import STEPS_PER_CPU_S, expected_steps, run_ams_row
+from ..langevin.ams import expected_cpu_s, run_ams_row
 from ..rates.common import contact_scales, rate_columns
 from .base import COMMON_COLUMNS, Method, MethodResult, stack_row_values
 
@@ -66,14 +66,15 @@ def run_ams(config, rows) -> MethodResult:
 
 
 def ams_cost(config, rows):
-    """Estimated CPU seconds per row (`langevin.ams.expected_steps` at the measured speed)."""
+    """Estimated CPU seconds per row (`langevin.ams.expected_cpu_s`: the expected steps at
+    the model's measured AMS speed)."""
     lopts = config.section("langevin")
     aopts = config.section("ams")
     target = aopts.target_rel_error if aopts.target_rel_error is not None else lopts.target_rel_error
     out = np.empty(len(rows))
     for j, (s, K) in enumerate(zip(rows.reduced_load, rows.K)):
         try:
-            out[j] = expected_steps(config.setup, lopts, aopts, float(s), float(K), target) / STEPS_PER_CPU_S
+            out[j] = expected_cpu_s(config.setup, lopts, aopts, float(s), float(K), target)
         except Exception:  # noqa: BLE001 - a cost estimate must never fail a dry run
             out[j] = 1.0
     return out

@@ -18,9 +18,10 @@ section may override it for AMS).  For each row:
    the solver's accuracy as that improves;
 3. otherwise brute-force `langevin` or `ams`, whichever has the smaller estimated CPU time
    for the target: brute force needs ~1/target^2 trajectories of T_pred/dt steps each
-   (T_pred: the engine's predicted mean waiting time; its lane-parallel kernel runs
-   ~2e8 steps/CPU-s), AMS ~ polynomial in the barrier (`langevin.ams.expected_steps`, scalar
-   kernel, ~1e7 steps/CPU-s; calibrated against measured steps, docs/rare-events.md).
+   (T_pred: the engine's predicted mean waiting time, for `underdamped` the turnover
+   rate's; `langevin_cost`; its lane-parallel kernel runs ~2e8 steps/CPU-s), AMS ~
+   polynomial in the barrier (`langevin.ams.expected_cpu_s`: calibrated steps at the
+   model's measured AMS speed, 0.75-3e7 steps/CPU-s; docs/rare-events.md).
    Brute force is excluded when its estimate exceeds `langevin.max_steps` (it would stop
    before the target).
 

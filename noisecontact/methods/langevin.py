@@ -9,6 +9,7 @@ import numpy as np
 from ..langevin.ensemble import run_langevin_row
 from ..langevin.models import build_problem, choose_dt
 from ..rates.common import contact_scales, rate_columns
+from ..rates.turnover import contact_turnover_rates
 from .ams import AMS_COLUMNS, ams_cost, run_ams
 from .base import COMMON_COLUMNS, Method, MethodResult, stack_row_values
 from .ramp import RAMP_LANGEVIN_COLUMNS
@@ -99,9 +100,20 @@ def _censoring_warning(i, r, opts) -> str:
             f"(t_max is at most max_steps / lanes steps of dt; docs/langevin.md)")
 
 
+#: measured brute-force steps of the inertial `contact` model / the estimate from its T_pred
+#: (3x the contact_overdamped MFPT): 1.6-1.8 at 6 kT_c, 1.8-1.9 at 9, 2.4 at 12 (sphere,
+#: P/Pc = 0.5, target 0.1; docs/rare-events.md, "Cost estimate: auto's choice measured")
+CONTACT_T_PRED_FACTOR = 2.0
+
+
 def langevin_cost(config, rows):
     """Rough CPU seconds per row: steps to the target at the measured kernel speeds
-    (`LangevinModel.steps_per_cpu_s`)."""
+    (`LangevinModel.steps_per_cpu_s`).  The waiting time is the engine's T_pred, except
+    for `underdamped`, where it is 1 / the Mel'nikov-Meshkov turnover rate
+    (`kramers_turnover`): measured steps are 1.11-1.24x that at omega_b tau_L = 1.1-113,
+    against 0.29-0.97x T_pred, whose (1 + 0.1 omega_b tau_L) padding of the moderate-friction
+    time overshoots at weak friction; and for `contact` T_pred x CONTACT_T_PRED_FACTOR
+    (docs/rare-events.md, "Cost estimate: auto's choice measured")."""
     if config.setup.protocol == "ramp":
         from .ramp import ramp_langevin_cost
         return ramp_langevin_cost(config, rows)
@@ -113,7 +125,12 @@ def langevin_cost(config, rows):
         try:
             p = build_problem(config.setup, opts, float(s), float(K))
             n = min(opts.max_trajectories, 1.0 / opts.target_rel_error**2)
-            steps = min(n * p.T_pred / choose_dt(p, opts), opts.max_steps)
+            T = p.T_pred
+            if opts.model == "underdamped":
+                T = math.exp(-float(contact_turnover_rates(config.setup, rows.take([j]))["log_rate"][0])) / p.time_unit
+            elif opts.model == "contact":
+                T *= CONTACT_T_PRED_FACTOR
+            steps = min(n * T / choose_dt(p, opts), opts.max_steps)
             out[j] = steps / p.model.steps_per_cpu_s
         except Exception:  # noqa: BLE001 - a cost estimate must never fail a dry run
             out[j] = 1.0

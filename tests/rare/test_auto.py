@@ -208,12 +208,13 @@ AMS_COST_FACTOR = 3.0
 @pytest.mark.parametrize("model, tau_L, bkt, target, noise", [
     ("overdamped", 0.01, 10.0, 0.1, "barrier_over_kT"),
     ("underdamped", 1e-4, 5.0, 0.1, "barrier_over_kT"),  # omega_b tau_L = 1.1
+    ("underdamped", 1e-3, 8.0, 0.1, "barrier_over_kT"),  # omega_b tau_L = 11.3: the weak-friction step factor
     ("contact", 0.01, 10.0, 0.15, "K"),  # 10 kT_c
 ])
 def test_ams_cost_estimate_within_its_documented_factor(model, tau_L, bkt, target, noise):
     """The steps an AMS row takes (deterministic given the seed) against
     `langevin.ams.expected_steps`, which drives auto's choice: within AMS_COST_FACTOR either
-    way at three cheap points (0.1-0.4 CPU-s each)."""
+    way at four cheap points (0.1-0.6 CPU-s each)."""
     from noisecontact.langevin.ams import expected_steps
     from rare_helpers import contact_K
 

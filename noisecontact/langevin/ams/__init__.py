@@ -57,7 +57,7 @@ driver (one grid row: replicas until the target), statistics (pooled ln T, jackk
 ideal floor), cost (a-priori steps for `auto` and --dry-run).  The method adapter is
 `methods/ams.py`.
 """
-from .cost import STEPS_PER_CPU_S, expected_steps
+from .cost import STEPS_PER_CPU_S, expected_cpu_s, expected_steps
 from .driver import AMS_ID, AMSRow, ln_inv_p_estimate, prepare_ams_row, replica_size, run_ams_row, run_replica
 from .levels import select_level
 from .options import AMSOptions, parse_ams
@@ -65,6 +65,6 @@ from .params import AMSParams, build_params, choose_score, score_levels
 from .statistics import ideal_se, jackknife_se, pooled_log_p, pooled_log_T, reported_se
 
 __all__ = ["AMS_ID", "AMSOptions", "AMSParams", "AMSRow", "STEPS_PER_CPU_S", "build_params", "choose_score",
-           "expected_steps", "ideal_se", "jackknife_se", "ln_inv_p_estimate", "parse_ams", "pooled_log_T",
+           "expected_cpu_s", "expected_steps", "ideal_se", "jackknife_se", "ln_inv_p_estimate", "parse_ams", "pooled_log_T",
            "pooled_log_p", "prepare_ams_row", "replica_size", "reported_se", "run_ams_row", "run_replica",
            "score_levels", "select_level"]

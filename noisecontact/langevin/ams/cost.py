@@ -12,7 +12,8 @@ per-replica variance (replicas x reported se^2) against the two structural parts
 and damping (scripts/bench_ams_cost.py; the table and the remaining factor are in
 docs/rare-events.md, "Cost estimate: calibration"):
 
-* steps per replica x f ((1 + ln 1/p) / 10)^b, (f, b) = STEP_FACTOR[model];
+* steps per replica x f ((1 + ln 1/p) / 10)^b, (f, b) = STEP_FACTOR[model] (for
+  `underdamped` a (moderate, weak friction) pair, joined like the variance factor below);
 * relvar x the same form with VARIANCE_FACTOR[model], and 1.1 relvar / target^2 replicas
   (1.1: the driver's overshoot when it sizes the next stage).  For `underdamped` the
   variance factor goes from its moderate-friction form (measured at omega_b tau_L ~ 1) to
@@ -30,8 +31,19 @@ from ...contact.base import reduced_curvature
 from ..models import Stepper
 from .driver import ln_inv_p_estimate, prepare_ams_row, replica_size
 
-#: measured AMS throughput (steps per CPU-second, scalar kernel; scripts/bench_rare.py)
+#: AMS throughput of a model without a measured figure (steps per CPU-second, scalar kernel)
 STEPS_PER_CPU_S = 1.1e7
+#: measured AMS throughput per model (steps per CPU-second of the scalar kernel, quiet
+#: machine), which `expected_cpu_s` divides by; `underdamped`: (moderate friction, weak
+#: friction), joined by the smooth step of the variance factor (UNDERDAMPED_TURN).
+#: Quiet-machine figures: overdamped 1.26e7 and underdamped at omega_b tau_L = 113 2.98e7
+#: (12 kT to 10%); the moderate-friction and contact figures are scaled from the latter by
+#: the AMS speed ratios measured side by side (scripts/bench_ams_cost.py --auto, under load:
+#: underdamped at omega_b tau_L 1.13 / 11.3 / 113 ran at 4.8 / 10.3 / 14.6 M steps/CPU-s,
+#: short excursions costing per-event work; contact at 12 kT_c 3.7), docs/rare-events.md
+#: ("Cost estimate: auto's choice measured").  Before: 1.1e7 for every model.
+AMS_STEPS_PER_CPU_S = {"overdamped": 1.26e7, "contact_overdamped": 1.26e7, "underdamped": (1.0e7, 3.0e7),
+                       "contact": 7.5e6}
 
 #: calibration (module docstring; fitted to the scripts/bench_ams_cost.py measurements in
 #: docs/rare-events.md): (factor at 1 + ln(1/p) = 10, log-log slope in 1 + ln(1/p)) of
@@ -42,8 +54,12 @@ STEPS_PER_CPU_S = 1.1e7
 #: point): the overdamped variance x1.2 (measured 1.27x at 35 kT, 1.1x over 300 replicas
 #: of the same point) and the underdamped moderate-friction one x1.4 (1.39-1.43x at
 #: omega_b tau_L = 1.13, 3.2-15 kT); the step factors stand (0.82-1.09x).
-STEP_FACTOR = {"overdamped": (1.70, -0.25), "contact_overdamped": (1.70, -0.25), "underdamped": (0.85, 0.42),
-               "contact": (0.82, 0.0)}
+#: The underdamped step factor at weak friction (second of its pair) was remeasured after
+#: the underdamped `dt: auto` moved to omega dt 0.1: steps per replica 0.38x the former
+#: single fit at omega_b tau_L = 113 (10 kT, 35 runs of 20 replicas; 10 kT at 10%: 0.38),
+#: 0.60-0.75x at 11.3 (10 and 30 kT); the weak side is set to half the moderate one.
+STEP_FACTOR = {"overdamped": (1.70, -0.25), "contact_overdamped": (1.70, -0.25),
+               "underdamped": ((0.85, 0.42), (0.42, 0.42)), "contact": (0.82, 0.0)}
 VARIANCE_FACTOR = {"overdamped": (0.82, 0.0), "contact_overdamped": (0.82, 0.0),
                    "underdamped": ((3.5, 1.4), (0.55, 0.0)), "contact": (0.72, 0.0)}
 #: omega_b tau_L at the middle of the underdamped model's moderate-to-weak friction step
@@ -54,19 +70,39 @@ def _power(fb, ln_inv_p: float) -> float:
     return fb[0] * ((1.0 + ln_inv_p) / 10.0) ** fb[1]
 
 
+def _factor(fv, damping_ratio: float, ln_inv_p: float) -> float:
+    """A STEP_FACTOR / VARIANCE_FACTOR entry at one row: (f, b), or a (moderate, weak)
+    pair of them joined by the smooth step in ln(omega_b tau_L)."""
+    if isinstance(fv[0], tuple):
+        w = _smooth_step(damping_ratio)
+        return math.exp(w * math.log(_power(fv[0], ln_inv_p)) + (1.0 - w) * math.log(_power(fv[1], ln_inv_p)))
+    return _power(fv, ln_inv_p)
+
+
 def step_correction(model: str, ln_inv_p: float, damping_ratio: float = 0.0) -> float:
     """Measured / structural AMS steps per replica (the STEP_FACTOR fit)."""
-    return _power(STEP_FACTOR.get(model, (1.0, 0.0)), ln_inv_p)
+    return _factor(STEP_FACTOR.get(model, (1.0, 0.0)), damping_ratio, ln_inv_p)
 
 
 def variance_correction(model: str, damping_ratio: float, ln_inv_p: float) -> float:
     """Measured / structural per-replica relative variance (the VARIANCE_FACTOR fit); for
     the underdamped model a smooth step in ln(omega_b tau_L) between its two regimes."""
-    fv = VARIANCE_FACTOR.get(model, (1.0, 0.0))
-    if isinstance(fv[0], tuple):
-        w = 1.0 / (1.0 + (damping_ratio / UNDERDAMPED_TURN) ** 2)  # 1 at moderate, 0 at weak friction
-        return math.exp(w * math.log(_power(fv[0], ln_inv_p)) + (1.0 - w) * math.log(_power(fv[1], ln_inv_p)))
-    return _power(fv, ln_inv_p)
+    return _factor(VARIANCE_FACTOR.get(model, (1.0, 0.0)), damping_ratio, ln_inv_p)
+
+
+def _smooth_step(damping_ratio: float) -> float:
+    """1 at moderate friction, 0 at weak friction: the step in ln(omega_b tau_L) centred on
+    UNDERDAMPED_TURN that joins the underdamped model's two regimes."""
+    return 1.0 / (1.0 + (damping_ratio / UNDERDAMPED_TURN) ** 2)
+
+
+def steps_per_cpu_s(model: str, damping_ratio: float = 0.0) -> float:
+    """Measured AMS steps per CPU-second of `model` (AMS_STEPS_PER_CPU_S)."""
+    f = AMS_STEPS_PER_CPU_S.get(model, STEPS_PER_CPU_S)
+    if isinstance(f, tuple):
+        w = _smooth_step(damping_ratio)
+        return math.exp(w * math.log(f[0]) + (1.0 - w) * math.log(f[1]))
+    return f
 
 
 def cost_parts(setup, lopts, aopts, s: float, K: float, calibrated: bool = True) -> dict:
@@ -95,7 +131,17 @@ def cost_parts(setup, lopts, aopts, s: float, K: float, calibrated: bool = True)
 def expected_steps(setup, lopts, aopts, s: float, K: float, target: float, calibrated: bool = True) -> float:
     """A-priori AMS cost in steps for relative error `target` (for `auto` and --dry-run);
     the module docstring gives the estimate and its calibration."""
-    c = cost_parts(setup, lopts, aopts, s, K, calibrated)
+    return _steps(cost_parts(setup, lopts, aopts, s, K, calibrated), aopts, target, calibrated)
+
+
+def _steps(c: dict, aopts, target: float, calibrated: bool) -> float:
     if not calibrated:
         return c["per_replica"] * max(aopts.min_replicas, c["relvar"] / target**2)
     return c["per_replica"] * max(aopts.min_replicas, 1.1 * c["relvar"] / target**2)
+
+
+def expected_cpu_s(setup, lopts, aopts, s: float, K: float, target: float) -> float:
+    """A-priori AMS cost in CPU-seconds: `expected_steps` at the model's measured
+    throughput (`steps_per_cpu_s`), what `auto` compares with brute force."""
+    c = cost_parts(setup, lopts, aopts, s, K)
+    return _steps(c, aopts, target, True) / steps_per_cpu_s(lopts.model, c["damping"])

@@ -171,7 +171,7 @@ def load(path: Path) -> dict:
 
 
 def table(data: dict) -> str:
-    hdr = ("| case | model | omega_b tau_L | dU/kT | target | runs | reference (rel. err.) | mean replicas | "
+    hdr = ("| case | model | omega_b tau_L | omega dt | dU/kT | target | runs | reference (rel. err.) | mean replicas | "
            "mean of runs - reference (z) | rms z | mean z | max abs z | beyond 3 se | sd(est.) / rms(se) | 95% CI coverage | KS p | floor binds | "
            "steps/run |")
     out = [hdr, "|" + "---|" * (hdr.count("|") - 1)]
@@ -181,7 +181,8 @@ def table(data: dict) -> str:
         zm = s["mean_dev"] / math.hypot(s["mean_dev_se"], d["reference_rel_error"])
         if d.get("partial"):
             name = f"{name} (interrupted)"
-        out.append(f"| {name} | {d['model']} | {dr} | {d['bkt']:g} | {d['target']:g} | {s['runs']} | "
+        od = f"{d['omega_dt']:.2g}" if d.get("omega_dt") else "-"
+        out.append(f"| {name} | {d['model']} | {dr} | {od} | {d['bkt']:g} | {d['target']:g} | {s['runs']} | "
                    f"{d['reference_kind']} ({d['reference_rel_error']:.1g}) | {s['replicas']:.1f} | "
                    f"{s['mean_dev']:+.3f} +- {s['mean_dev_se']:.3f} ({zm:+.1f}) | {s['rms_z']:.2f} | {s['mean_z']:+.2f} | {s['max_abs_z']:.2f} | {s['beyond_3se']} | "
                    f"{s['spread_ratio']:.2f} | {s['cover']:.3f} | {s['ks_p']:.2f} | {s['floor_binds']:.2f} | "
@@ -194,7 +195,7 @@ def cost_table(data: dict, calibrated: bool = True) -> str:
     replica, and the per-replica relative variance R se_jk^2 that sets the replica count)."""
     from noisecontact.langevin.ams.cost import cost_parts, expected_steps
 
-    hdr = ("| case | model | omega_b tau_L | dU/kT | target | mean replicas | steps/replica: measured | "
+    hdr = ("| case | model | omega_b tau_L | omega dt | dU/kT | target | mean replicas | steps/replica: measured | "
            "estimated | ratio | per-replica variance: measured | estimated | ratio | steps/run: measured | "
            "estimated | ratio |")
     out = [hdr, "|" + "---|" * (hdr.count("|") - 1)]
@@ -213,7 +214,8 @@ def cost_table(data: dict, calibrated: bool = True) -> str:
         dr = f"{d['damping_ratio']:.3g}" if d["model"] in ("underdamped", "contact") else "-"
         if d.get("partial"):
             name = f"{name} (interrupted)"
-        out.append(f"| {name} | {d['model']} | {dr} | {d['bkt']:g} | {d['target']:g} | "
+        od = f"{d['omega_dt']:.2g}" if d.get("omega_dt") else "-"
+        out.append(f"| {name} | {d['model']} | {dr} | {od} | {d['bkt']:g} | {d['target']:g} | "
                    f"{d['summary']['replicas']:.1f} | {spr:.3g} | {c['per_replica']:.3g} | {spr / c['per_replica']:.2f} | "
                    f"{var:.3g} | {c['relvar']:.3g} | {var / c['relvar']:.2f} | {st:.3g} | {est:.3g} | {st / est:.2f} |")
     return "\n".join(out)
@@ -236,12 +238,23 @@ def write_docs(data: dict) -> int:
     return 0
 
 
+def omega_dt(cfg) -> float | None:
+    """omega dt of an underdamped row's AMS step (omega = the well frequency), else None:
+    the underdamped dt: auto moved from 0.05 to 0.1 (the JSON keeps which a case ran at)."""
+    lo = cfg.section("langevin")
+    if lo.model != "underdamped":
+        return None
+    rows = cfg.grid()
+    rs = ams.prepare_ams_row(cfg.setup, lo, cfg.section("ams"), float(rows.reduced_load[0]), float(rows.K[0]))
+    return float(math.sqrt(rs.problem.k_scale / rs.problem.eps) * rs.dt)
+
+
 def _save(path: Path, n, case, target, cfg, ref, ref_err, kind, t0, runs, partial=False) -> dict:
     """Merge case `n` (its runs so far and their summary) into the JSON at `path`; a
     `partial` entry (an interrupted case: the seeds finished so far) says so."""
     s = summarise(runs, ref)
     data = load(path)
-    data[n] = dict(model=case["model"], bkt=case["bkt"], target=target, tau_L=case["tau_L"],
+    data[n] = dict(model=case["model"], bkt=case["bkt"], target=target, tau_L=case["tau_L"], omega_dt=omega_dt(cfg),
                    aextra=case["aextra"], damping_ratio=runs[0]["damping_ratio"], reference=ref,
                    reference_rel_error=ref_err, reference_kind=kind,
                    min_replicas=cfg.section("ams").min_replicas, wall_s=time.perf_counter() - t0,

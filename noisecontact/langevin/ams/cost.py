@@ -55,33 +55,36 @@ AMS_STEPS_PER_CPU_S = {"overdamped": 1.26e7, "contact_overdamped": 1.26e7, "unde
 #: of the same point) and the underdamped moderate-friction one x1.4 (1.39-1.43x at
 #: omega_b tau_L = 1.13, 3.2-15 kT); the step factors stand (0.82-1.09x).
 #: The underdamped step factor at weak friction (second of its pair) was remeasured after
-#: the underdamped `dt: auto` moved to omega dt 0.1: steps per replica 0.38x the former
-#: single fit at omega_b tau_L = 113 (10 kT, 35 runs of 20 replicas; 10 kT at 10%: 0.38),
-#: 0.60-0.75x at 11.3 (10 and 30 kT); the weak side is set to half the moderate one.
+#: the underdamped `dt: auto` moved to omega dt 0.1: steps per replica 0.375x the former
+#: single fit at omega_b tau_L = 113 (10 kT, 40 runs of 20 replicas), 0.75x at 11.3
+#: (30 kT, 20 runs); the weak side is 0.375x the moderate one and the step's centre
+#: (UNDERDAMPED_STEP_TURN) puts 0.75x at 11.3: two parameters through two points.
 STEP_FACTOR = {"overdamped": (1.70, -0.25), "contact_overdamped": (1.70, -0.25),
-               "underdamped": ((0.85, 0.42), (0.42, 0.42)), "contact": (0.82, 0.0)}
+               "underdamped": ((0.85, 0.42), (0.32, 0.42)), "contact": (0.82, 0.0)}
 VARIANCE_FACTOR = {"overdamped": (0.82, 0.0), "contact_overdamped": (0.82, 0.0),
                    "underdamped": ((3.5, 1.4), (0.55, 0.0)), "contact": (0.72, 0.0)}
 #: omega_b tau_L at the middle of the underdamped model's moderate-to-weak friction step
+#: (the variance factor and the AMS speed; the step factor's is UNDERDAMPED_STEP_TURN)
 UNDERDAMPED_TURN = 3.6
+UNDERDAMPED_STEP_TURN = 17.6
 
 
 def _power(fb, ln_inv_p: float) -> float:
     return fb[0] * ((1.0 + ln_inv_p) / 10.0) ** fb[1]
 
 
-def _factor(fv, damping_ratio: float, ln_inv_p: float) -> float:
+def _factor(fv, damping_ratio: float, ln_inv_p: float, turn: float = UNDERDAMPED_TURN) -> float:
     """A STEP_FACTOR / VARIANCE_FACTOR entry at one row: (f, b), or a (moderate, weak)
-    pair of them joined by the smooth step in ln(omega_b tau_L)."""
+    pair of them joined by the smooth step in ln(omega_b tau_L) centred on `turn`."""
     if isinstance(fv[0], tuple):
-        w = _smooth_step(damping_ratio)
+        w = _smooth_step(damping_ratio, turn)
         return math.exp(w * math.log(_power(fv[0], ln_inv_p)) + (1.0 - w) * math.log(_power(fv[1], ln_inv_p)))
     return _power(fv, ln_inv_p)
 
 
 def step_correction(model: str, ln_inv_p: float, damping_ratio: float = 0.0) -> float:
     """Measured / structural AMS steps per replica (the STEP_FACTOR fit)."""
-    return _factor(STEP_FACTOR.get(model, (1.0, 0.0)), damping_ratio, ln_inv_p)
+    return _factor(STEP_FACTOR.get(model, (1.0, 0.0)), damping_ratio, ln_inv_p, UNDERDAMPED_STEP_TURN)
 
 
 def variance_correction(model: str, damping_ratio: float, ln_inv_p: float) -> float:
@@ -90,10 +93,10 @@ def variance_correction(model: str, damping_ratio: float, ln_inv_p: float) -> fl
     return _factor(VARIANCE_FACTOR.get(model, (1.0, 0.0)), damping_ratio, ln_inv_p)
 
 
-def _smooth_step(damping_ratio: float) -> float:
+def _smooth_step(damping_ratio: float, turn: float = UNDERDAMPED_TURN) -> float:
     """1 at moderate friction, 0 at weak friction: the step in ln(omega_b tau_L) centred on
-    UNDERDAMPED_TURN that joins the underdamped model's two regimes."""
-    return 1.0 / (1.0 + (damping_ratio / UNDERDAMPED_TURN) ** 2)
+    `turn` that joins the underdamped model's two regimes."""
+    return 1.0 / (1.0 + (damping_ratio / turn) ** 2)
 
 
 def steps_per_cpu_s(model: str, damping_ratio: float = 0.0) -> float:

@@ -381,7 +381,7 @@ def plot_ramp(results, path, methods=None) -> Path:
                 ev = read_ragged(results.path, "rupture_loads", m, row)
                 if ev is None or ev.size == 0:
                     continue
-                cont = -ev["rupture_load"][~ev["at_Pc"]]
+                cont = -ev["rupture_load"][~ev["at_Pc"] & ~(ev["censored"] if "censored" in ev.dtype.names else False)]
                 if cont.size:
                     w = np.full(cont.size, 1.0 / ev.size)
                     bins = min(40, max(8, int(np.sqrt(cont.size))))

@@ -28,7 +28,7 @@ def binned_rates(data, per_bin: int = 25, bins: int | None = None) -> dict:
             continue
         r, P0, w = uniq[j]
         F_all = data.load[sel]  # walkers at Pc hold up to Pc (their recorded load)
-        F = np.sort(data.load[sel & ~data.at_Pc])
+        F = np.sort(data.load[sel & data.ruptured])
         if not F.size:
             continue
         if bins is not None:

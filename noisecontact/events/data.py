@@ -6,7 +6,8 @@ w = K_ref / K = kT_ref / kT_eff (eq. 7: kT_eff = m K tau_L / 2), so that one noi
 gives w = 1.  Clamp events: `load`, `t` (s), `censored`.  Ramp events: `rate` (N/s, the
 magnitude of dP/dt), `start` (the load the ramp started from), `load` (the rupture load)
 and `at_Pc` (the walker survived to Pc: the mechanical instability, an atom of the
-rupture-load distribution).
+rupture-load distribution); optional `censored` (the pull was stopped intact at `load`, by
+t_max or max_wall_s: a lower bound of its rupture load; None = no pull censored).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ class EventData:
     load: np.ndarray  # |P| at the clamp, or the rupture load |P| of a ramp (N)
     w: np.ndarray  # kT_ref / kT_eff per event (1)
     t: np.ndarray | None = None  # clamp: lifetime (s)
-    censored: np.ndarray | None = None  # clamp: lifetime is a lower bound
+    censored: np.ndarray | None = None  # clamp: lifetime is a lower bound; ramp: stopped intact at load
     rate: np.ndarray | None = None  # ramp: loading rate |dP/dt| (N/s)
     start: np.ndarray | None = None  # ramp: start load |P0| (N)
     at_Pc: np.ndarray | None = None  # ramp: survived to Pc
@@ -55,11 +56,11 @@ class EventData:
         """True for the events that are observed ruptures (not censored, not at Pc)."""
         if self.kind == "clamp":
             return ~self.censored
-        return ~self.at_Pc
+        return ~self.at_Pc if self.censored is None else ~(self.at_Pc | self.censored)
 
     @property
     def n_censored(self) -> int:
-        """Clamp: censored lifetimes; ramp: walkers that reached Pc (the atom)."""
+        """Clamp: censored lifetimes; ramp: walkers that reached Pc (the atom) or were stopped intact."""
         return int(np.count_nonzero(~self.ruptured))
 
     @property

@@ -2,7 +2,7 @@
 
 Clamp: `/waiting_times/<method>/<row>` (structured: t in s, censored), with the row's
 load (P or F) and K in `/results/<method>/`.  Ramp: `/rupture_loads/<method>/<row>`
-(structured: rupture_load in N signed like P, time in s, at_Pc), with the row's
+(structured: rupture_load in N signed like P, time in s, at_Pc[, censored]), with the row's
 loading_rate (N/s), K and start_load (else start = |rupture_load| - rate * time) in
 `/results/<method>/`.  kT_eff is the row's `kT_eff` column, else m K tau_L / 2 (eq. 7).
 Rows not done are skipped (and said so); |Pc| of the geometry is kept for the fit.
@@ -98,6 +98,9 @@ def read_hdf5_events(path, method=None) -> EventData:
                 cols["rate"].append(np.full(n, abs(r)))
                 cols["start"].append(np.full(n, P0))
                 cols["at_Pc"].append(np.asarray(ev["at_Pc"], dtype=bool))
+                names = ev.dtype.names or ()  # files before the censored field: none censored
+                cols["censored"].append(np.asarray(ev["censored"], dtype=bool) if "censored" in names
+                                        else np.zeros(n, dtype=bool))
     if not cols["load"]:
         raise InputError(f"{path}: method '{method}' has no events in its finished rows")
     cat = {k: np.concatenate(v) if v else None for k, v in cols.items()}
@@ -116,4 +119,6 @@ def read_hdf5_events(path, method=None) -> EventData:
                   method=method, load_sign=sign, Pc_known=Pc_known, constants=dict(c), notes=tuple(notes))
     if kind == "clamp":
         return EventData("clamp", cat["load"], w, t=cat["t"], censored=cat["censored"], **common)
-    return EventData("ramp", cat["load"], w, rate=cat["rate"], start=cat["start"], at_Pc=cat["at_Pc"], **common)
+    cens = cat["censored"] if cat["censored"] is not None and cat["censored"].any() else None
+    return EventData("ramp", cat["load"], w, rate=cat["rate"], start=cat["start"], at_Pc=cat["at_Pc"], censored=cens,
+                     **common)

@@ -54,8 +54,9 @@ def prepare(data: EventData) -> Prepared:
             log_T = np.log(T)
         return Prepared("clamp", int(D.sum()), float(uniq[:, 0].max()), uniq[:, 0].copy(), uniq[:, 1].copy(),
                         D=D, log_T=log_T, w_min=float(uniq[:, 1].min()))
-    rupt = ~data.at_Pc
-    P_max = float(max(np.max(data.load[rupt]) if rupt.any() else 0.0, np.max(data.start)))
+    rupt = data.ruptured  # a censored pull (stopped intact at its load) contributes its survival only
+    cens = data.censored if data.censored is not None else np.zeros(rupt.size, dtype=bool)
+    P_max = float(max(np.max(data.load[rupt | cens]) if (rupt | cens).any() else 0.0, np.max(data.start)))
     return Prepared("ramp", int(rupt.sum()), P_max, data.load, data.w, start=data.start,
                     log_r=np.log(data.rate), rupt=rupt, atom=data.at_Pc,
                     w_min=float(data.w.min()))

@@ -74,7 +74,7 @@ def plot_event_fit(fr, path) -> None:
     else:
         for j in range(ncond):
             sel = inv == j
-            F = data.load[sel & ~data.at_Pc]
+            F = data.load[sel & data.ruptured]
             r, P0, wv = uniq[j]
             if F.size:
                 label = f"r = {r:.3g} N/s" + (f", w = {wv:.3g}" if data.n_noise > 1 else "")

@@ -6,7 +6,8 @@ loads from the fitted law.  Clamp lifetimes are exponential and censored at the
 condition's censoring time (the largest censored lifetime of the condition, or none when
 no lifetime was censored).  Ramp rupture loads invert the survival
 exp(-int_{P0}^{F} k/r dP) = U by bisection on u = 1 - F/Pc (vectorised, 80 halvings:
-u to ~1e-24); a draw beyond the survival to Pc is an `at_Pc` event.
+u to ~1e-24); a draw beyond the survival to Pc is an `at_Pc` event.  Ramps with censored
+pulls (t_max, max_wall_s) are censored alike: at the largest censored load of the condition.
 """
 from __future__ import annotations
 
@@ -24,6 +25,15 @@ def censoring_times(data: EventData) -> np.ndarray:
     mx = np.full(inv.max() + 1, -np.inf)
     if np.any(data.censored):
         np.maximum.at(mx, inv[data.censored], data.t[data.censored])
+    cut = np.where(np.isfinite(mx), mx, np.inf)
+    return cut[inv]
+
+
+def censoring_loads(data: EventData) -> np.ndarray:
+    """Per ramp event the load its condition censors at (inf when no pull of it was censored)."""
+    _, inv = data.conditions()
+    mx = np.full(inv.max() + 1, -np.inf)
+    np.maximum.at(mx, inv[data.censored], data.load[data.censored])
     cut = np.where(np.isfinite(mx), mx, np.inf)
     return cut[inv]
 
@@ -63,7 +73,11 @@ def resample(data: EventData, p: dict, c: float, rng) -> EventData:
         t, cens = draw_clamp(data.load, data.w, censoring_times(data), p, c, rng)
         return replace(data, t=t, censored=cens)
     F, atom = draw_ramp(data.rate, data.start, data.w, p, c, rng)
-    return replace(data, load=F, at_Pc=atom)
+    if data.censored is None:
+        return replace(data, load=F, at_Pc=atom)
+    cut = censoring_loads(data)
+    cens = F > cut
+    return replace(data, load=np.where(cens, cut, F), at_Pc=atom & ~cens, censored=cens)
 
 
 def synthetic_clamp(loads, n_per_load, p, c, *, w=None, t_cut=np.inf, seed=0, load_sign=-1.0) -> EventData:

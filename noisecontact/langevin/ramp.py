@@ -1,12 +1,17 @@
 """One grid row of `method: langevin` under `protocol: ramp` (docs/ramps.md): N pulls of
-the row's Langevin model, each from the well at the start load until it ruptures or the
-load reaches Pc, the load moving every step inside the kernel (`steppers.ramp`).
+the row's Langevin model, each from the well at the start load until it ruptures, the load
+reaches Pc, or `t_max` has passed (the pull is right-censored at the load it survived to),
+the load moving every step inside the kernel (`steppers.ramp`).
 
-N = min(ceil(1 / target_rel_error^2), max_trajectories) pulls per row (every pull ends, at
-Pc at the latest, so there is no censoring and no stop rule), in batches of
+N = min(ceil(1 / target_rel_error^2), max_trajectories) pulls per row, in batches of
 batch_trajectories; batch j of row i draws from SeedSequence([RAMP_LANGEVIN, i, j, seed]),
 so a row's numbers depend on (seed, row, options) only: any --workers value or shard gives
-bit-identical results.
+bit-identical results.  Batches run in bounded kernel calls (~0.2 s): between two calls the
+row's `RowControl` may checkpoint it (a resumed row continues the same batch on the same lane
+states: bit-identical), print progress or stop it, and `max_wall_s` is checked.  A row
+stopped by `max_wall_s` keeps its finished pulls, censors the pulls in flight at the load
+they reached and drops the pulls not started (stop_reason = max_wall_s; not reproducible,
+since it depends on the machine's speed).
 
 Models: overdamped, contact_overdamped (steppers.overdamped's step) and underdamped
 (steppers.underdamped's BAOAB step); the inertial contact model (eq. A4) is not available
@@ -53,38 +58,145 @@ def ramp_problem(setup, opts, s0: float, K: float, loading_rate: float) -> dict:
                 abc=ramp_coefficients(ls), q0=0.5 * x2 * x2 if y else x2, time_unit=tu, k_scale=max(p.k_scale for p in probs))
 
 
-def run_ramp_row(setup, opts, seed: int, row_index: int, s0: float, K: float, loading_rate: float) -> dict:
-    """The rupture loads of one ramp row: arrays s (reduced load at rupture), t (s since the
-    ramp started), at_pc (bool), and the run's bookkeeping."""
+def pull_steps(rp, opts) -> tuple[int, int]:
+    """(n_max, n_stop): the steps that take the load to Pc, and those after which a pull is
+    stopped: t_max (s) / dt, at least 1, or n_max without t_max (or t_max past the ramp time)."""
+    n_max = rp["n_max"]
+    if opts.t_max is None:
+        return n_max, n_max
+    t = opts.t_max / rp["time_unit"] / rp["dt"]
+    return n_max, int(max(1, min(float(n_max), math.floor(t))))
+
+
+def run_ramp_row(setup, opts, seed: int, row_index: int, s0: float, K: float, loading_rate: float,
+                 control=None) -> dict:
+    """The rupture loads of one ramp row: arrays s (reduced load at rupture, at Pc, or where
+    the pull was censored), t (s since the ramp started), code (steppers.ramp RUPTURED, AT_PC,
+    CENSORED), and the run's bookkeeping (stop_reason: "complete" or "max_wall_s")."""
+    from .. import rowstate
+
+    ctrl = control if control is not None else rowstate.current()
+    with ctrl.row("ramp", row_index) as rc:
+        return _run_ramp_row(rc, setup, opts, seed, row_index, s0, K, loading_rate)
+
+
+def _run_ramp_row(rc, setup, opts, seed, row_index, s0, K, loading_rate) -> dict:
     from .steppers import ramp as rk
 
-    t0 = time.perf_counter()
     rp = ramp_problem(setup, opts, s0, K, loading_rate)
     p = rp["problem"]
     n = int(min(math.ceil(1.0 / opts.target_rel_error**2), opts.max_trajectories))
-    if float(n) * rp["n_max"] > opts.max_steps:  # a pull that never ruptures runs to Pc
-        raise ValueError(f"{n} pulls of up to {rp['n_max']:.3g} steps each (dt = {rp['dt'] * rp['time_unit']:.3g} s, "
+    n_max, n_stop = pull_steps(rp, opts)
+    if float(n) * n_stop > opts.max_steps:  # a pull that never ruptures runs to Pc (or t_max)
+        raise ValueError(f"{n} pulls of up to {n_stop:.3g} steps each (dt = {rp['dt'] * rp['time_unit']:.3g} s, "
                          f"ramp time {(1 - s0) / rp['vs'] * rp['time_unit']:.3g} s) exceed langevin.max_steps = "
-                         f"{opts.max_steps:.3g}; pull faster, raise max_steps or lower the pull count")
-    out_t, out_s, out_pc = np.empty(n), np.empty(n), np.empty(n, dtype=np.uint8)
-    steps = 0
-    for j, lo in enumerate(range(0, n, opts.batch_trajectories)):
-        hi = min(lo + opts.batch_trajectories, n)
-        state = rng.seed_lanes(np.random.SeedSequence([streams.RAMP_LANGEVIN, int(row_index), j, int(seed)]),
-                               min(opts.lanes, hi - lo))
-        ot, os_, op = out_t[lo:hi], out_s[lo:hi], out_pc[lo:hi]
-        if p.model.stepper is Stepper.UNDERDAMPED:
-            steps += int(rk.run_underdamped(state, rp["abc"], rp["q0"], float(s0), rp["vs"], rp["btab"], p.qw,
-                                            p.beta, p.eps, rp["dt"], rp["n_max"], THETA, ot, os_, op))
+                         f"{opts.max_steps:.3g}; pull faster, raise max_steps, set t_max or lower the pull count")
+    ud = p.model.stepper is Stepper.UNDERDAMPED
+    model_name = "underdamped" if ud else "overdamped"
+    scheme = 1 if opts.scheme == "heun" else 0
+    out_t, out_s, out_c = np.empty(n), np.empty(n), np.empty(n, dtype=np.uint8)
+    budget = rc.chunk_budget(RAMP_KERNEL_STEPS_PER_S)
+    # state at the last batch boundary: (pulls done, steps, next batch); and the batch in flight
+    done = (0, 0, 0)
+    fly = None  # (lo, hi, state, lanes, steps so far)
+    saved = rc.restore()
+    if saved is not None and saved["t"].size == n:
+        out_t[:], out_s[:], out_c[:] = saved["t"], saved["s"], saved["code"]
+        done = (int(saved["n_done"]), int(saved["steps"]), int(saved["batch"]))
+        if "fly_state" in saved:
+            fly = (int(saved["fly_lo"]), int(saved["fly_hi"]), saved["fly_state"].copy(),
+                   tuple(saved[f"fly_lanes{k}"].copy() for k in range(4)), int(saved["fly_steps"]))
+
+    def snapshot():
+        out = dict(t=out_t, s=out_s, code=out_c, n_done=done[0], steps=done[1], batch=done[2])
+        if fly is not None:
+            lo, hi, state, lanes, fsteps = fly
+            out.update(fly_lo=lo, fly_hi=hi, fly_state=state, fly_steps=fsteps,
+                       **{f"fly_lanes{k}": a for k, a in enumerate(lanes)})
+        return out
+
+    def progress():
+        n_fly = int(fly[3][3][1]) if fly is not None else 0
+        return f"{done[0]} of {n} pulls finished (+{n_fly} started in batch {done[2]})"
+
+    stop = "complete"
+    while done[0] < n or fly is not None:
+        n_done, steps, batch = done
+        if fly is None:
+            lo, hi = n_done, min(n_done + opts.batch_trajectories, n)
+            state = rng.seed_lanes(np.random.SeedSequence([streams.RAMP_LANGEVIN, int(row_index), batch, int(seed)]),
+                                   min(opts.lanes, hi - lo))
+            fly = (lo, hi, state, rk.new_lanes(model_name, state.shape[1]), 0)
+        lo, hi, state, lanes, fsteps = fly
+        ot, os_, oc = out_t[lo:hi], out_s[lo:hi], out_c[lo:hi]
+        t_call = time.perf_counter()
+        if ud:
+            fsteps += int(rk.underdamped_chunk(state, rp["abc"], rp["q0"], float(s0), rp["vs"], rp["btab"], p.qw,
+                                               p.beta, p.eps, rp["dt"], n_max, n_stop, THETA, ot, os_, oc, *lanes,
+                                               budget))
         else:
-            model = int(p.model.coordinate)
-            steps += int(rk.run_overdamped(model, 1 if opts.scheme == "heun" else 0, state, rp["abc"],
-                                           p.calculus.kernel_flag, rp["q0"], float(s0), rp["vs"], rp["btab"],
-                                           p.qw, p.beta, rp["dt"], rp["n_max"], opts.crossing_correction,
-                                           THETA, ot, os_, op))
-    return dict(s=out_s, t=out_t * rp["time_unit"], at_pc=out_pc.astype(bool), n_trajectories=n,
-                dt=rp["dt"] * rp["time_unit"], k_dt=rp["dt"] * rp["k_scale"], n_steps=steps,
-                wall_time=time.perf_counter() - t0)
+            fsteps += int(rk.overdamped_chunk(int(p.model.coordinate), scheme, state, rp["abc"],
+                                              p.calculus.kernel_flag, rp["q0"], float(s0), rp["vs"], rp["btab"],
+                                              p.qw, p.beta, rp["dt"], n_max, n_stop, opts.crossing_correction,
+                                              THETA, ot, os_, oc, *lanes, budget))
+        budget = _call_budget(budget, time.perf_counter() - t_call, rc.ctrl.chunk_s)
+        if lanes[3][2] == 0:  # the batch is finished
+            done = (hi, steps + fsteps, batch + 1)
+            fly = None
+        else:
+            fly = (lo, hi, state, lanes, fsteps)
+        rc.between(snapshot, progress)
+        if rc.elapsed >= opts.max_wall_s and (fly is not None or done[0] < n):
+            n_done, steps, batch = done
+            if fly is not None:  # censor the pulls in flight at the load they reached
+                lo, hi, state, lanes, fsteps = fly
+                _fields, age, traj, ctl = lanes
+                live = traj >= 0
+                i = lo + traj[live]
+                out_t[i] = age[live] * rp["dt"]
+                out_s[i] = np.minimum(s0 + rp["vs"] * age[live] * rp["dt"], 1.0)
+                out_c[i] = rk.CENSORED
+                k = _started(lanes, model_name, hi - lo, state.shape[1])
+                keep = np.concatenate([np.arange(n_done), lo + k])
+                done = (keep.size, steps + fsteps, batch + 1)
+                fly = None
+            else:
+                keep = np.arange(n_done)
+            out_t, out_s, out_c = out_t[keep], out_s[keep], out_c[keep]
+            stop = "max_wall_s"
+            break
+    return dict(s=out_s, t=out_t * rp["time_unit"], code=out_c, at_pc=out_c == rk.AT_PC,
+                censored=out_c == rk.CENSORED, n_trajectories=int(out_s.size), dt=rp["dt"] * rp["time_unit"],
+                k_dt=rp["dt"] * rp["k_scale"], n_steps=done[1], stop_reason=stop, wall_time=rc.elapsed,
+                t_stop=min(n_stop, n_max) * rp["dt"] * rp["time_unit"] if n_stop < n_max else math.inf)
+
+
+def _started(lanes, model_name: str, n_batch: int, L: int) -> np.ndarray:
+    """The trajectory numbers (within the batch) a stopped batch had started: 0 .. started-1
+    (overdamped: a lane takes the next trajectory), or, underdamped, the pulls r, r + L, ...
+    of each sequence r up to the one in flight (all of them if none is: the sequence's lane
+    finished; lanes move when compacted, their trajectory numbers with them)."""
+    _fields, age, traj, ctl = lanes
+    if model_name != "underdamped":
+        return np.arange(int(ctl[1]))
+    idx = np.arange(n_batch)
+    last = np.full(L, -1, dtype=np.int64)
+    np.maximum.at(last, idx % L, idx)  # the last pull of each sequence
+    live = traj[traj >= 0]
+    last[live % L] = live
+    return idx[idx <= last[idx % L]]
+
+
+def _call_budget(budget: int, seconds: float, target: float) -> int:
+    """The next kernel call's budget, scaled by target / seconds of the last call (by 1/8 to 2
+    per call; results never depend on it)."""
+    f = min(max(target / max(seconds, 1e-9), 0.125), 2.0)
+    return int(min(max(budget * f, 10_000), 1 << 40))
+
+
+#: ramp kernel speed the first kernel call's budget assumes (trajectory-steps per s; the
+#: budget then follows the measured time of each call)
+RAMP_KERNEL_STEPS_PER_S = 5e7
 
 
 def ramp_steps_estimate(setup, opts, s0: float, K: float, loading_rate: float) -> float:

@@ -124,15 +124,19 @@ RAMP_EXACT = Method("ramp_exact", run_ramp_exact, RAMP_EXACT_COLUMNS, cost=ramp_
                                 "exp(-int k/r dP) on ramp.rate_method, atom at Pc")
 
 
-def ramp_summary(loads_s, at_pc, Pc: float, seed_words, n_boot: int = 200) -> dict:
+def ramp_summary(loads_s, at_pc, Pc: float, seed_words, n_boot: int = 200, censored=None) -> dict:
     """Mean, std, mode and p_reach_Pc of sampled reduced rupture loads (atoms at s = 1 where
     at_pc), in N, with standard errors: mean by sd / sqrt(n), std by the delta method
     (sqrt((m4 - sd^4) / (4 n sd^2))), p_reach_Pc binomial, the mode (the maximum of a Gaussian
     kernel density of the continuous part, Silverman's bandwidth) by a bootstrap of n_boot
-    resamples drawn from SeedSequence(seed_words) (deterministic)."""
+    resamples drawn from SeedSequence(seed_words) (deterministic).  With censored pulls
+    (`censored`: stopped by t_max or max_wall_s at the load in loads_s) the statistics are
+    those of the Kaplan-Meier estimate instead (`censored_ramp_summary`)."""
     s = np.asarray(loads_s, dtype=float)
     at = np.asarray(at_pc, dtype=bool)
     n = s.size
+    if censored is not None and np.any(censored) and n:
+        return censored_ramp_summary(s, at, np.asarray(censored, dtype=bool), Pc, seed_words, n_boot)
     out = {}
     if n == 0:
         nan = math.nan
@@ -164,12 +168,74 @@ def ramp_summary(loads_s, at_pc, Pc: float, seed_words, n_boot: int = 200) -> di
     return out
 
 
-def kde_mode(x, points: int = 512, upper: float | None = None) -> float:
+def kaplan_meier_moments(s, event, at, exact_tail: bool = True):
+    """Kaplan-Meier rupture-load statistics of pulls with loads s (ruptured where `event`,
+    at Pc where `at`, else right-censored at s): (mean, std, p_reach_Pc, jumps).  The moments
+    are those of min(F, s_max), s_max the largest load observed (the restricted mean: the
+    mean itself when the last pull ruptured or reached Pc; `exact_tail`); p_reach_Pc is the
+    survival to Pc (NaN where every survivor was censored before Pc).  jumps: the estimate's
+    probability at each pull's load (0 for censored pulls), in the order of s."""
+    o = np.lexsort((~event, s))  # ties: ruptures before censorings (the usual convention)
+    ss, ev, aa = s[o], event[o], at[o]
+    n = ss.size
+    at_risk = n - np.arange(n)
+    with np.errstate(divide="ignore"):
+        factor = np.where(ev, 1.0 - 1.0 / at_risk, 1.0)
+    S_after = np.cumprod(factor)  # survival just after each sorted load
+    S_before = np.concatenate([[1.0], S_after[:-1]])
+    a = ss[0]
+    widths = np.diff(ss)
+    mean = a + float(np.sum(S_after[:-1] * widths))
+    mid2 = np.diff(ss**2)  # int s ds over each step, times 2
+    second = a * a + float(np.sum(S_after[:-1] * mid2))
+    std = math.sqrt(max(second - mean * mean, 0.0) * n / max(n - 1, 1))
+    if aa.any():  # the survival to the first pull at Pc (all at s = 1, the largest load)
+        p = float(S_before[np.flatnonzero(aa)[0]])
+    else:  # 0 if the survival ran out, unknown if survivors were censored before Pc
+        p = 0.0 if S_after[-1] == 0.0 else math.nan
+    jumps = np.empty(n)
+    jumps[o] = np.where(ev, S_before - S_after, 0.0)
+    return mean, std, p, jumps
+
+
+def censored_ramp_summary(s, at, cens, Pc: float, seed_words, n_boot: int = 200) -> dict:
+    """`ramp_summary` of pulls some of which were censored (t_max, max_wall_s): the
+    Kaplan-Meier mean, std (of min(F, the largest load observed)) and survival to Pc, the
+    mode of the KM-weighted kernel density of the ruptures, standard errors from n_boot
+    bootstrap resamples of the pulls (seeded by seed_words: deterministic)."""
+    ev = ~at & ~cens
+    mean, sd, p, jumps = kaplan_meier_moments(s, ev, at)
+    out = {"mean_rupture_load": Pc * mean, "std_rupture_load": abs(Pc) * sd, "p_reach_Pc": p}
+    cont = s[ev]
+    mode = kde_mode(cont, upper=1.0, weights=jumps[ev]) if cont.size else math.nan
+    out["mode_rupture_load"] = Pc * mode if math.isfinite(mode) else (Pc if at.any() else math.nan)
+    rng = np.random.default_rng(np.random.SeedSequence(list(seed_words)))
+    boots = []
+    for _ in range(n_boot):
+        i = rng.integers(0, s.size, s.size)
+        m, d, q, jb = kaplan_meier_moments(s[i], ev[i], at[i])
+        e = ev[i]
+        md = kde_mode(s[i][e], upper=1.0, weights=jb[e]) if e.sum() >= 10 else math.nan
+        boots.append((m, d, q, md))
+    b = np.array(boots)
+    def se(col):
+        x = b[:, col]
+        x = x[np.isfinite(x)]
+        return float(np.std(x, ddof=1)) if x.size > 1 else math.nan
+    out["mean_rupture_load_stderr"] = abs(Pc) * se(0)
+    out["std_rupture_load_stderr"] = abs(Pc) * se(1)
+    out["p_reach_Pc_stderr"] = se(2) if math.isfinite(p) else math.nan
+    out["mode_rupture_load_stderr"] = abs(Pc) * se(3) if cont.size >= 10 else math.nan
+    return out
+
+
+def kde_mode(x, points: int = 512, upper: float | None = None, weights=None) -> float:
     """The maximum of a Gaussian kernel density estimate of x (Silverman's bandwidth), by a
     binned estimate on `points` points refined by a parabola; NaN for fewer than 2 samples.
     With `upper` (the reduced load 1 = Pc, which no continuous rupture passes) the kernel is
     reflected there, so a density that grows up to Pc keeps its maximum at Pc instead of being
-    smoothed away from the edge."""
+    smoothed away from the edge.  `weights` (optional, e.g. the Kaplan-Meier jumps of censored
+    pulls) weight the kernels."""
     x = np.asarray(x, dtype=float)
     if x.size < 2:
         return float(x[0]) if x.size == 1 else math.nan
@@ -183,7 +249,7 @@ def kde_mode(x, points: int = 512, upper: float | None = None) -> float:
     edge = upper is not None and hi >= upper  # the kernels reach the edge: reflect them there
     if edge:
         hi = upper
-    counts, edges = np.histogram(x, bins=points, range=(lo, hi))
+    counts, edges = np.histogram(x, bins=points, range=(lo, hi), weights=weights)
     dx = edges[1] - edges[0]
     half = int(math.ceil(4 * bw / dx))
     k = np.exp(-0.5 * (np.arange(-half, half + 1) * dx / bw) ** 2)
@@ -206,12 +272,14 @@ def kde_mode(x, points: int = 512, upper: float | None = None) -> float:
 #: `langevin` under a ramp: the ramp columns, their standard errors and the run's bookkeeping
 RAMP_LANGEVIN_COLUMNS = dict(RAMP_COLUMNS, mean_rupture_load_stderr="N", std_rupture_load_stderr="N",
                              mode_rupture_load_stderr="N", p_reach_Pc_stderr="1", n_trajectories="1",
-                             n_at_Pc="1", dt="s", k_dt="1", n_steps="1", wall_time="s")
+                             n_at_Pc="1", dt="s", k_dt="1", n_steps="1", wall_time="s", n_censored="1",
+                             stop_reason="")
 #: the ragged group of the rupture events: /rupture_loads/<method>/<row> (layout agreed with
 #: fit-events: fields rupture_load f8 N signed like P, time f8 s since the ramp started,
-#: at_Pc bool = survived to Pc, i.e. mechanical rupture)
+#: at_Pc bool = survived to Pc, i.e. mechanical rupture; censored bool = the pull was stopped
+#: (t_max, max_wall_s) intact at rupture_load, a lower bound of its rupture load)
 EVENTS_GROUP = "rupture_loads"
-EVENT_DTYPE = np.dtype([("rupture_load", "<f8"), ("time", "<f8"), ("at_Pc", "?")])
+EVENT_DTYPE = np.dtype([("rupture_load", "<f8"), ("time", "<f8"), ("at_Pc", "?"), ("censored", "?")])
 
 
 def run_ramp_langevin(config, rows) -> MethodResult:
@@ -228,25 +296,38 @@ def run_ramp_langevin(config, rows) -> MethodResult:
         i = int(rows.index[j])
         r = run_ramp_row(setup, opts, config.seed, i, float(rows.reduced_load[j]), float(rows.K[j]),
                          float(rows.loading_rate[j]))
-        summary = ramp_summary(r["s"], r["at_pc"], Pc, [streams.RAMP_LANGEVIN, i, 1 << 20, int(config.seed)])
+        summary = ramp_summary(r["s"], r["at_pc"], Pc, [streams.RAMP_LANGEVIN, i, 1 << 20, int(config.seed)],
+                               censored=r["censored"])
         summary.update(n_trajectories=r["n_trajectories"], n_at_Pc=int(r["at_pc"].sum()), dt=r["dt"],
-                       k_dt=r["k_dt"], n_steps=r["n_steps"], wall_time=r["wall_time"])
+                       k_dt=r["k_dt"], n_steps=r["n_steps"], wall_time=r["wall_time"],
+                       n_censored=int(r["censored"].sum()), stop_reason=r["stop_reason"], _t_stop=r["t_stop"])
         per_row.append(summary)
         ev = np.empty(r["s"].size, dtype=EVENT_DTYPE)
         ev["rupture_load"] = Pc * r["s"]
         ev["time"] = r["t"]
         ev["at_Pc"] = r["at_pc"]
+        ev["censored"] = r["censored"]
         events.append(ev)
+    ints = ("n_trajectories", "n_at_Pc", "n_steps", "n_censored")
     for name in RAMP_LANGEVIN_COLUMNS:
         if name in cols:
             continue
         vals = [p[name] for p in per_row]
-        cols[name] = np.array(vals, dtype=np.int64 if name in ("n_trajectories", "n_at_Pc", "n_steps") else float)
+        if name == "stop_reason":
+            cols[name] = np.array([v.encode() for v in vals], dtype="S20")  # as the clamp rows' column
+            continue
+        cols[name] = np.array(vals, dtype=np.int64 if name in ints else float)
     warnings = []
     for j, p in enumerate(per_row):
         if p["n_at_Pc"] > 0.5 * p["n_trajectories"]:
             warnings.append(f"langevin: row {int(rows.index[j])}: {p['n_at_Pc']} of {p['n_trajectories']} pulls "
                             "reached Pc (mechanical rupture); the ramp is fast against the escape")
+        if p["stop_reason"] == "max_wall_s":
+            warnings.append(f"langevin: row {int(rows.index[j])}: stopped by max_wall_s after {p['n_trajectories']} "
+                            f"pulls ({p['n_censored']} in flight, censored); Kaplan-Meier statistics, not reproducible")
+        elif p["n_censored"]:
+            warnings.append(f"langevin: row {int(rows.index[j])}: {p['n_censored']} of {p['n_trajectories']} pulls "
+                            f"still intact at t_max = {p['_t_stop']:.4g} s (censored); Kaplan-Meier statistics")
     return MethodResult(cols, ragged={EVENTS_GROUP: events}, warnings=warnings)
 
 
@@ -266,7 +347,8 @@ def ramp_langevin_cost(config, rows):
     return out
 
 
-#: ramp kernel speed (trajectory-steps per CPU-s, overdamped Heun and underdamped BAOAB: one
-#: lane-step at a time, the coefficients and the absorbing point updated every step; measured
-#: 1.9-2.9e7 process-time steps per CPU-s on the shared 2-core machine at load ~20)
-RAMP_STEPS_PER_CPU_S = 2.5e7
+#: ramp kernel speed (trajectory-steps per CPU-s): the vectorised sweep + rare pass of
+#: steppers/ramp.py, 49-71 M steps/CPU-s overdamped (sphere, cone), 44 underdamped, 15 with the
+#: flat punch's wall (measured beside the earlier one-lane-at-a-time kernels, 13-38, on the
+#: shared 2-core machine at load ~10, A/B in one process)
+RAMP_STEPS_PER_CPU_S = 5.0e7

@@ -145,3 +145,26 @@ def test_bell_with_one_noise_reports_only_the_slope():
     assert "Pc" not in par and "delta_G_over_kT" not in par and fr.k == 2
     assert par["slope_per_N"]["ci_low"] <= 15 / 2e-5 <= par["slope_per_N"]["ci_high"], par["slope_per_N"]
     assert any("only dG/(kT Pc) is identifiable" in n for n in fr.notes)
+
+
+def test_ramp_recovery_with_censored_pulls():
+    """Pulls stopped intact at a load (langevin's t_max or max_wall_s: `censored`) enter by their
+    survival only; the fit recovers the law, and a bootstrap resample censors alike."""
+    from dataclasses import replace
+
+    from noisecontact.events.simulate import resample
+
+    d = synthetic_ramp([1e-3, 1e-1], 200, TRUE, 1.0, seed=12)
+    cut = np.where(d.rate == 1e-3, 1.1e-5, 1.45e-5)  # stop each ramp at a load below most ruptures' tail
+    cens = d.load > cut
+    assert 60 < cens.sum() < 250
+    dc = replace(d, load=np.where(cens, cut, d.load), at_Pc=d.at_Pc & ~cens, censored=cens)
+    fr = fit_events(dc, "dhs", None, {"Pc": 2e-5})
+    for name in ("n", "delta_G_over_kT", "ln_k0"):
+        ok, p = _inside(fr, name, TRUE[name])
+        assert ok, (name, p)
+    # read as ruptures at the stop load, the censored pulls pile up there: the fit must move
+    wrong = fit_events(replace(dc, censored=None), "dhs", None, {"Pc": 2e-5}, profile=False)
+    assert abs(wrong.values["n"] - fr.values["n"]) > 2 * fr.stderr["n"]
+    rs = resample(dc, dict(TRUE), 1.0, np.random.default_rng(0))
+    assert rs.censored.any() and np.all(rs.load <= np.where(d.rate == 1e-3, 1.1e-5, 1.45e-5) + 1e-18)

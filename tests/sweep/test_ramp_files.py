@@ -35,8 +35,8 @@ def test_ramp_shards_merge_export_plot(tmp_path):
         assert h5["grid"].attrs["protocol"] == "ramp"
         np.testing.assert_allclose(h5["grid/loading_rate"][...], h5["results/langevin/loading_rate"][...])
         ev = h5["rupture_loads/langevin/1"]
-        assert ev.dtype.names == ("rupture_load", "time", "at_Pc") and ev.size == 16
-        assert ev.attrs["units"] == "rupture_load: N, time: s, at_Pc: 1"
+        assert ev.dtype.names == ("rupture_load", "time", "at_Pc", "censored") and ev.size == 16
+        assert ev.attrs["units"] == "rupture_load: N, time: s, at_Pc: 1, censored: 1"
         assert h5["rupture_load_density/ramp_exact/0"].attrs["units"] == "rupture_load: N, density: 1/N"
         assert h5["results/ramp_exact/mean_rupture_load"].attrs["units"] == "N"
     r = cli(["sweep", cfg, "-o", tmp_path / "one.h5", "--resume"], tmp_path)
@@ -46,7 +46,7 @@ def test_ramp_shards_merge_export_plot(tmp_path):
     r = cli(["export", tmp_path / "one.h5", "--csv", tmp_path / "csv"], tmp_path)
     assert r.returncode == 0, r.stderr
     head = (tmp_path / "csv" / "langevin.rupture_loads.csv").read_text().splitlines()[0]
-    assert head == "row,rupture_load [N],time [s],at_Pc [1]"
+    assert head == "row,rupture_load [N],time [s],at_Pc [1],censored [1]"
     assert "mean_rupture_load_stderr [N]" in (tmp_path / "csv" / "langevin.csv").read_text().splitlines()[0]
     r = cli(["plot", tmp_path / "one.h5", "--out", tmp_path / "figs"], tmp_path)
     assert r.returncode == 0 and (tmp_path / "figs" / "one_ramp.png").stat().st_size > 10_000, r.stderr

@@ -5,15 +5,30 @@ load is s = s0 + vs t (vs = d(P/Pc)/dt in model time units), and the landscape
 coefficients are c(s) = A + s (B + s C) - every geometry's power-sum coefficients are
 quadratic in s (the P^2 and P a^2 terms of eqs. 1, 9, 11), so (A, B, C) represent them
 exactly (`ramp_coefficients`).  The absorbing point moves with the barrier top,
-b(s) = absorb_at x1(s), read from a table uniform in s (linear interpolation).
+b(s) = absorb_at x1(s), read from a table uniform in s (linear interpolation).  The
+coefficients of a step are those at its midpoint load, its absorbing point that at its end
+(`_load_point`, the block both kernels share).
 
-One trajectory per lane at a time (a lane whose pull ended takes the next one; each lane
-its own xoshiro stream), each run from the well x2(s0) until it ruptures (q <= b(s)) or the
-load reaches Pc (s = 1: mechanical rupture, `at_pc`).  The steps are those of the clamp steppers:
+One trajectory per lane at a time (each lane its own xoshiro stream), each run from the
+well x2(s0) until it ruptures (q <= b(s)), the load reaches Pc (s = 1: mechanical rupture,
+code AT_PC) or the pull is stopped after n_stop steps (t_max: right-censored at the load it
+survived to, code CENSORED).  The steps are those of the clamp steppers:
 `overdamped.guarded_step` (Euler or Heun with the curvature guard; model 0 in x, model 1 in
 y = x^2/2 for `contact_overdamped`, with the Brownian-bridge kill and the exact reflection at
-a wall) and `underdamped.step` (BAOAB with its guard and elastic wall).  The coefficients of
-a step are those at its midpoint load.
+a wall) and `underdamped.step` (BAOAB with its guard and elastic wall).
+
+Structure (that of the clamp kernels, overdamped.run_chunk): a vectorised sweep steps every
+lane once (the generator's common path, the load point, the step, and a flag for anything
+rare: the ziggurat's slow path, a possible rupture, a bridge or wall close by, the end of
+the pull); a rare pass redoes the flagged lanes exactly, in lane order (tails, reflection,
+bridge draw, rupture, refill).  A lane's draws come in the order of the one-lane-at-a-time
+loop (normal, then reflection and bridge uniforms of the same step), and a lane that is not
+flagged keeps the sweep's step, which is the exact step's own arithmetic: the results are
+bit-identical to that loop.  Kernels run in bounded calls (`budget` lane-steps): the walkers
+live in (fields, age, traj, ctl) between calls (`lanes.py`), so any sequence of budgets gives
+the numbers of one unbounded call bit for bit (checkpoints, progress, max_wall_s).
+Trajectory numbering: overdamped, a lane whose pull ended takes the next trajectory (in lane
+order within a sweep); underdamped, lane l runs trajectories l, l + L, l + 2L, ...
 """
 from __future__ import annotations
 
@@ -24,8 +39,14 @@ import numpy as np
 
 from ..rng import next_double, normal, normal_finish, ziggurat_fast
 from . import FASTMATH
+from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane, restore_lanes, save_lanes
 from .overdamped import QMAX, guarded_step
 from .underdamped import step as underdamped_step
+
+#: out_code values: ruptured by noise, reached Pc (mechanical rupture), stopped at t_max
+RUPTURED, AT_PC, CENSORED = 0, 1, 2
+#: rows of `fields` per lane: overdamped (q), underdamped (x, v)
+N_FIELDS_OVERDAMPED, N_FIELDS_UNDERDAMPED = 1, 2
 
 
 def ramp_coefficients(landscape) -> np.ndarray:
@@ -46,100 +67,213 @@ def ramp_coefficients(landscape) -> np.ndarray:
 
 
 @nb.njit(inline="always")
-def _coeffs(abc, s):
-    a, b, c = abc[0], abc[1], abc[2]
-    return (a[0] + s * (b[0] + s * c[0]), a[1] + s * (b[1] + s * c[1]), a[2] + s * (b[2] + s * c[2]),
-            a[3] + s * (b[3] + s * c[3]), a[4] + s * (b[4] + s * c[4]))
+def _flat(abc):
+    """(A, B, C) as 15 scalars (a tuple: loop-invariant registers, not array loads)."""
+    return (abc[0, 0], abc[0, 1], abc[0, 2], abc[0, 3], abc[0, 4], abc[1, 0], abc[1, 1], abc[1, 2], abc[1, 3],
+            abc[1, 4], abc[2, 0], abc[2, 1], abc[2, 2], abc[2, 3], abc[2, 4])
+
+
+@nb.njit(inline="always")
+def _coeffs(t, s):
+    return (t[0] + s * (t[5] + s * t[10]), t[1] + s * (t[6] + s * t[11]), t[2] + s * (t[7] + s * t[12]),
+            t[3] + s * (t[8] + s * t[13]), t[4] + s * (t[9] + s * t[14]))
 
 
 @nb.njit(inline="always")
 def _absorb(btab, s0, inv_ds, s):
+    """b(s) by linear interpolation in the table (its ends outside it), branch-free."""
     f = (s - s0) * inv_ds
     n = btab.size - 1
-    if f <= 0.0:
-        return btab[0]
-    if f >= n:
-        return btab[n]
-    j = int(f)
-    w = f - j
-    return btab[j] + w * (btab[j + 1] - btab[j])
+    fc = min(max(f, 0.0), float(n))
+    j = min(int(fc), n - 1)
+    w = fc - j
+    val = btab[j] + w * (btab[j + 1] - btab[j])
+    return btab[n] if f >= n else val
+
+
+@nb.njit(inline="always")
+def _load_point(t, btab, s0, vs, dt, inv_ds, k):
+    """The load block of step k (both kernels): the coefficients at the step's midpoint load
+    s0 + vs (k + 1/2) dt and the absorbing point at its end (`_absorb_at`)."""
+    c5, c3, c2, c1, cm = _coeffs(t, s0 + vs * (k + 0.5) * dt)
+    return c5, c3, c2, c1, cm, _absorb_at(btab, s0, vs, dt, inv_ds, k)
+
+
+@nb.njit(inline="always")
+def _absorb_at(btab, s0, vs, dt, inv_ds, k):
+    """b at the end of step k."""
+    return _absorb(btab, s0, inv_ds, s0 + vs * (k + 1) * dt)
+
+
+@nb.njit(inline="always")
+def _gather(btab, s0, vs, dt, inv_ds, age, bl, Le):
+    """bl[l] = the absorbing point at the end of lane l's next step: the table read (a gather)
+    in a loop of its own, so that the sweep's loop has only lane-indexed memory and vectorises."""
+    for l in range(Le):
+        bl[l] = _absorb_at(btab, s0, vs, dt, inv_ds, max(age[l], 0))
+
+
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _od_sweep(model, scheme, state, q, qo, raw, flag, age, Le, abc, bl, s0, vs, dt, inv_ds, ito_beta, sig,
+              theta, qw, inv_ddt, n_end, bridge):
+    """One vectorised sweep of the overdamped ramp kernel over lanes [0, Le); returns the
+    flag count (called with literal model and scheme)."""
+    nflag = 0
+    for l in range(Le):
+        r, z, slow = ziggurat_fast(state, l)
+        raw[l] = r
+        x = q[l]
+        qo[l] = x
+        a = age[l]
+        c5, c3, c2, c1, cm = _coeffs(abc, s0 + vs * (max(a, 0) + 0.5) * dt)
+        b = bl[l]
+        xn = guarded_step(model, scheme, x, z, c5, c3, c2, c1, cm, ito_beta, 0.5 * b, dt, sig, theta)
+        a += 1
+        age[l] = a
+        qq = (x - b) * (xn - b) * inv_ddt
+        ww = (qw - x) * (qw - xn) * inv_ddt  # inf without a wall
+        fl = slow | (xn <= b) | (a >= n_end) | (bridge & (qq < QMAX)) | (ww < QMAX)
+        flag[l] = fl
+        nflag += fl
+        q[l] = xn
+    return nflag
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def run_overdamped(model, scheme, state, abc, ito, q0, s0, vs, btab, qw, beta, dt, n_max, bridge, theta,
-                   out_t, out_s, out_pc):
-    """Overdamped walkers (model 0: x, 1: y) under the ramp; out_t (model time units), out_s
-    (reduced load at rupture) and out_pc (1: reached Pc) per trajectory.  n_max steps take the
-    load to Pc.  Lanes are swept together (one step of every live lane per sweep); a lane
-    whose pull ended takes the next trajectory.  Returns the trajectory-steps done."""
+def overdamped_chunk(model, scheme, state, abc, ito, q0, s0, vs, btab, qw, beta, dt, n_max, n_stop, bridge,
+                     theta, out_t, out_s, out_code, fields, age_s, traj_s, ctl, budget):
+    """Overdamped walkers (model 0: x, 1: y) under the ramp for at most `budget` lane-steps;
+    out_t (model time units), out_s (reduced load at rupture, at Pc, or at the stop) and
+    out_code (RUPTURED, AT_PC, CENSORED) per trajectory.  n_max steps take the load to Pc;
+    a pull still intact after n_stop <= n_max steps is censored there.  The batch (out_t.size
+    trajectories) is finished when ctl[2] == 0.  Returns the trajectory-steps of this call."""
     L = state.shape[1]
     n = out_t.size
     sig = math.sqrt(2.0 * dt / beta)
     inv_ddt = beta / dt
     ito_beta = ito / beta
     inv_ds = (btab.size - 1) / (1.0 - s0)
-    q = np.full(L, q0)
+    n_end = min(n_max, n_stop)
+    flds = np.full((1, L), q0)
+    q = flds[0]
+    qo = np.empty(L)
     age = np.zeros(L, dtype=np.int64)
     traj = np.full(L, -1, dtype=np.int64)
-    started = 0
-    for l in range(L):
-        if started < n:
-            traj[l] = started
-            started += 1
-    active = started
-    steps = 0
-    while active > 0:
+    raw = np.empty(L, dtype=np.uint64)
+    flag = np.zeros(L, dtype=np.uint8)
+    bl = np.empty(L)
+    ab = _flat(abc)
+    if ctl[0] == 0:
+        started = 0
         for l in range(L):
-            i = traj[l]
-            if i < 0:
+            if started < n:
+                traj[l] = started
+                started += 1
+            else:
+                age[l] = -IDLE_AGE
+        active = started
+        Le = L
+    else:
+        started, active, Le = restore_lanes(flds, age, traj, fields, age_s, traj_s, ctl)
+    steps = 0
+    work = 0
+    while active > 0 and work < budget:
+        _gather(btab, s0, vs, dt, inv_ds, age, bl, Le)
+        if model == 0:
+            if scheme == 0:
+                nflag = _od_sweep(0, 0, state, q, qo, raw, flag, age, Le, ab, bl, s0, vs, dt, inv_ds, ito_beta,
+                                  sig, theta, qw, inv_ddt, n_end, bridge)
+            else:
+                nflag = _od_sweep(0, 1, state, q, qo, raw, flag, age, Le, ab, bl, s0, vs, dt, inv_ds, ito_beta,
+                                  sig, theta, qw, inv_ddt, n_end, bridge)
+        else:
+            if scheme == 0:
+                nflag = _od_sweep(1, 0, state, q, qo, raw, flag, age, Le, ab, bl, s0, vs, dt, inv_ds, ito_beta,
+                                  sig, theta, qw, inv_ddt, n_end, bridge)
+            else:
+                nflag = _od_sweep(1, 1, state, q, qo, raw, flag, age, Le, ab, bl, s0, vs, dt, inv_ds, ito_beta,
+                                  sig, theta, qw, inv_ddt, n_end, bridge)
+        steps += active
+        work += Le
+        if nflag == 0:
+            continue
+        for l in range(Le):  # rare: exact Gaussian tails, wall, bridge, rupture, refill
+            if flag[l] == 0:
                 continue
-            k = age[l]
-            qo = q[l]
-            s = s0 + vs * (k + 0.5) * dt
-            c5, c3, c2, c1, cm = _coeffs(abc, s)
-            b = _absorb(btab, s0, inv_ds, s0 + vs * (k + 1) * dt)
-            r, z, slow = ziggurat_fast(state, l)  # = rng.normal, its common path inlined
-            if slow:
-                z = normal_finish(state, l, r)
-            qn = guarded_step(model, scheme, qo, z, c5, c3, c2, c1, cm, ito_beta, 0.5 * b, dt, sig, theta)
-            if (qw - qo) * (qw - qn) * inv_ddt < QMAX:  # exact reflection (overdamped.run_chunk)
+            i = traj[l]
+            if i < 0:  # idle lane: keep it harmless
+                q[l] = q0
+                age[l] = -IDLE_AGE
+                continue
+            k = age[l]  # steps done, this one included
+            xo = qo[l]
+            z = normal_finish(state, l, raw[l])  # the sweep's z, or its exact tail
+            c5, c3, c2, c1, cm, b = _load_point(ab, btab, s0, vs, dt, inv_ds, k - 1)
+            xn = guarded_step(model, scheme, xo, z, c5, c3, c2, c1, cm, ito_beta, 0.5 * b, dt, sig, theta)
+            if (qw - xo) * (qw - xn) * inv_ddt < QMAX:  # exact reflection (overdamped.run_chunk)
                 u = next_double(state, l)
-                d = qn - qo
-                m = 0.5 * (qo + qn + math.sqrt(d * d - 2.0 * sig * sig * math.log1p(-u)))
-                qn = qn - max(0.0, m - qw)
-            k += 1
-            hit = qn <= b
+                d = xn - xo
+                m = 0.5 * (xo + xn + math.sqrt(d * d - 2.0 * sig * sig * math.log1p(-u)))
+                xn = xn - max(0.0, m - qw)
+            hit = xn <= b
             if not hit and bridge:
-                qq = (qo - b) * (qn - b) * inv_ddt
+                qq = (xo - b) * (xn - b) * inv_ddt
                 if qq < QMAX:
                     hit = next_double(state, l) < math.exp(-qq)
-            q[l] = qn
-            age[l] = k
-            if hit or k >= n_max:
-                steps += k
+            q[l] = xn
+            if hit or k >= n_end:
                 if hit:
                     out_t[i] = (k - 0.5) * dt
                     out_s[i] = min(s0 + vs * (k - 0.5) * dt, 1.0)
-                    out_pc[i] = 0
-                else:
+                    out_code[i] = RUPTURED
+                elif k >= n_max:
                     out_t[i] = (1.0 - s0) / vs
                     out_s[i] = 1.0
-                    out_pc[i] = 1
-                q[l] = q0
-                age[l] = 0
-                if started < n:
-                    traj[l] = started
-                    started += 1
+                    out_code[i] = AT_PC
                 else:
-                    traj[l] = -1
-                    active -= 1
+                    out_t[i] = k * dt
+                    out_s[i] = min(s0 + vs * k * dt, 1.0)
+                    out_code[i] = CENSORED
+                q[l] = q0
+                started, idled = refill_lane(l, traj, age, started, n)
+                active -= idled
+        if active > 0 and active * 2 <= Le and Le > 8:
+            Le = compact_lanes(state, traj, age, flds, Le)
+    save_lanes(fields, age_s, traj_s, ctl, flds, age, traj, started, active, Le)
     return steps
 
 
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _ud_sweep(state, x, v, xo, vo, raw, flag, age, Le, abc, bl, s0, vs, dt, inv_ds, hk, h2e, theta, hh, cfr, sv,
+              xw, n_end):
+    """One vectorised sweep of the underdamped ramp kernel over lanes [0, Le)."""
+    nflag = 0
+    for l in range(Le):
+        r, z, slow = ziggurat_fast(state, l)
+        raw[l] = r
+        x0 = x[l]
+        v0 = v[l]
+        xo[l] = x0
+        vo[l] = v0
+        a = age[l]
+        c5, c3, c2, c1, cm = _coeffs(abc, s0 + vs * (max(a, 0) + 0.5) * dt)
+        b = bl[l]
+        xn, vn = underdamped_step(x0, v0, z, c5, c3, c2, c1, cm, 0.5 * b, hk, h2e, theta, hh, cfr, sv, xw)
+        a += 1
+        age[l] = a
+        fl = slow | (xn <= b) | (a >= n_end)
+        flag[l] = fl
+        nflag += fl
+        x[l] = xn
+        v[l] = vn
+    return nflag
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def run_underdamped(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, theta, out_t, out_s, out_pc):
+def underdamped_chunk(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, n_stop, theta, out_t, out_s, out_code,
+                      fields, age_s, traj_s, ctl, budget):
     """Underdamped (BAOAB) walkers under the ramp, started at x0 with a Maxwell velocity;
-    outputs as `run_overdamped` (ruptures dated at the end of the step)."""
+    outputs and bounded calls as `overdamped_chunk` (ruptures dated at the end of the step)."""
     L = state.shape[1]
     n = out_t.size
     hh = 0.5 * dt
@@ -149,34 +283,107 @@ def run_underdamped(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, thet
     sv = math.sqrt(max(0.0, 1.0 - cfr * cfr) / (beta * eps))
     v_th = math.sqrt(1.0 / (beta * eps))
     inv_ds = (btab.size - 1) / (1.0 - s0)
-    steps = 0
-    for l in range(L):
-        i = l
-        while i < n:
-            x = x0
-            v = v_th * normal(state, l)
-            k = 0
-            hit = False
-            while k < n_max:
-                s = s0 + vs * (k + 0.5) * dt
-                c5, c3, c2, c1, cm = _coeffs(abc, s)
-                b = _absorb(btab, s0, inv_ds, s0 + vs * (k + 1) * dt)
-                r, z, slow = ziggurat_fast(state, l)  # = rng.normal, its common path inlined
-                if slow:
-                    z = normal_finish(state, l, r)
-                x, v = underdamped_step(x, v, z, c5, c3, c2, c1, cm, 0.5 * b, hk, h2e, theta, hh, cfr, sv, xw)
-                k += 1
-                if x <= b:
-                    hit = True
-                    break
-            steps += k
-            if hit:
-                out_t[i] = k * dt
-                out_s[i] = min(s0 + vs * k * dt, 1.0)
-                out_pc[i] = 0
+    n_end = min(n_max, n_stop)
+    flds = np.zeros((2, L))
+    x = flds[0]
+    v = flds[1]
+    xo = np.empty(L)
+    vo = np.empty(L)
+    age = np.zeros(L, dtype=np.int64)
+    traj = np.full(L, -1, dtype=np.int64)
+    raw = np.empty(L, dtype=np.uint64)
+    flag = np.zeros(L, dtype=np.uint8)
+    bl = np.empty(L)
+    ab = _flat(abc)
+    if ctl[0] == 0:
+        started = 0
+        for l in range(L):
+            if l < n:
+                traj[l] = l
+                x[l] = x0
+                v[l] = v_th * normal(state, l)
+                started += 1
             else:
-                out_t[i] = (1.0 - s0) / vs
-                out_s[i] = 1.0
-                out_pc[i] = 1
-            i += L
+                age[l] = -IDLE_AGE
+                x[l] = x0
+        active = started
+        Le = L
+    else:
+        started, active, Le = restore_lanes(flds, age, traj, fields, age_s, traj_s, ctl)
+    steps = 0
+    work = 0
+    while active > 0 and work < budget:
+        _gather(btab, s0, vs, dt, inv_ds, age, bl, Le)
+        nflag = _ud_sweep(state, x, v, xo, vo, raw, flag, age, Le, ab, bl, s0, vs, dt, inv_ds, hk, h2e, theta, hh,
+                          cfr, sv, xw, n_end)
+        steps += active
+        work += Le
+        if nflag == 0:
+            continue
+        for l in range(Le):
+            if flag[l] == 0:
+                continue
+            i = traj[l]
+            if i < 0:
+                x[l] = x0
+                v[l] = 0.0
+                age[l] = -IDLE_AGE
+                continue
+            k = age[l]
+            z = normal_finish(state, l, raw[l])
+            c5, c3, c2, c1, cm, b = _load_point(ab, btab, s0, vs, dt, inv_ds, k - 1)
+            xn, vn = underdamped_step(xo[l], vo[l], z, c5, c3, c2, c1, cm, 0.5 * b, hk, h2e, theta, hh, cfr, sv, xw)
+            x[l] = xn
+            v[l] = vn
+            hit = xn <= b
+            if hit or k >= n_end:
+                if hit:
+                    out_t[i] = k * dt
+                    out_s[i] = min(s0 + vs * k * dt, 1.0)
+                    out_code[i] = RUPTURED
+                elif k >= n_max:
+                    out_t[i] = (1.0 - s0) / vs
+                    out_s[i] = 1.0
+                    out_code[i] = AT_PC
+                else:
+                    out_t[i] = k * dt
+                    out_s[i] = min(s0 + vs * k * dt, 1.0)
+                    out_code[i] = CENSORED
+                nxt = i + L
+                if nxt < n:  # lane l's next pull (trajectories l, l + L, ...: the lane's own stream)
+                    traj[l] = nxt
+                    age[l] = 0
+                    x[l] = x0
+                    v[l] = v_th * normal(state, l)
+                    started += 1
+                else:
+                    traj[l] = -1
+                    age[l] = -IDLE_AGE
+                    x[l] = x0
+                    v[l] = 0.0
+                    active -= 1
+        if active > 0 and active * 2 <= Le and Le > 8:
+            Le = compact_lanes(state, traj, age, flds, Le)
+    save_lanes(fields, age_s, traj_s, ctl, flds, age, traj, started, active, Le)
     return steps
+
+
+def new_lanes(model: str, L: int):
+    """The between-calls lane state of a fresh batch of `model` on L lanes."""
+    nf = N_FIELDS_UNDERDAMPED if model == "underdamped" else N_FIELDS_OVERDAMPED
+    return new_lane_state(nf, L)
+
+
+def run_overdamped(model, scheme, state, abc, ito, q0, s0, vs, btab, qw, beta, dt, n_max, bridge, theta,
+                   out_t, out_s, out_pc):
+    """A whole batch in one call (no t_max stop): `overdamped_chunk` with an unbounded budget."""
+    fields, age, traj, ctl = new_lane_state(N_FIELDS_OVERDAMPED, state.shape[1])
+    return overdamped_chunk(model, scheme, state, abc, ito, q0, s0, vs, btab, qw, beta, dt, n_max, n_max, bridge,
+                            theta, out_t, out_s, out_pc, fields, age, traj, ctl, UNBOUNDED)
+
+
+def run_underdamped(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, theta, out_t, out_s, out_pc):
+    """A whole batch in one call (no t_max stop): `underdamped_chunk` with an unbounded budget."""
+    fields, age, traj, ctl = new_lane_state(N_FIELDS_UNDERDAMPED, state.shape[1])
+    return underdamped_chunk(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, n_max, theta, out_t, out_s,
+                             out_pc, fields, age, traj, ctl, UNBOUNDED)

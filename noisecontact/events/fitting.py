@@ -112,6 +112,12 @@ def maximise(prep: Prepared, model: EventModel, start: dict | None = None, n_bes
             return Optimum(_complete(prep, model, grid[0]), math.inf, False, len(grid))
     best, evals = None, 0
     warm = start is not None
+    if warm:  # near the optimum already (a profile point, a bootstrap refit): quasi-Newton
+        x0 = np.array([_to_x(nm, cands[0][nm], prep) for nm in names])
+        r = _quasi_newton(f, x0)
+        if r is not None:
+            values = {nm: _from_x(nm, xi, prep) for nm, xi in zip(names, r.x)}
+            return Optimum(_complete(prep, model, values), float(r.fun), True, int(r.nfev))
     opts = {"xatol": 1e-7, "fatol": 1e-9, "maxiter": 400 * len(names), "maxfev": 800 * len(names)}
     for c in cands:
         x0 = np.array([_to_x(nm, c[nm], prep) for nm in names])
@@ -127,6 +133,37 @@ def maximise(prep: Prepared, model: EventModel, start: dict | None = None, n_bes
             best = r
     values = {nm: _from_x(nm, xi, prep) for nm, xi in zip(names, best.x)}
     return Optimum(_complete(prep, model, values), float(best.fun), bool(np.isfinite(best.fun)), evals)
+
+
+def _quasi_newton(f, x0):
+    """BFGS from a warm start x0 (central-difference gradients; -ln L is smooth in the
+    unbounded coordinates): the optimum in ~10 iterations of 2k + 1 evaluations, against
+    the ~100-300 of Nelder-Mead.  None when it does not converge cleanly (the caller then
+    runs Nelder-Mead, as before): a non-finite value, or a gradient left above gtol."""
+    f0 = f(x0)
+    if not np.isfinite(f0):
+        return None
+    h = 1e-6
+
+    def grad(x):
+        g = np.empty(x.size)
+        for i in range(x.size):
+            e = np.zeros(x.size)
+            e[i] = h
+            g[i] = (f(x + e) - f(x - e)) / (2.0 * h)
+        return g
+
+    with np.errstate(all="ignore"):
+        try:
+            r = optimize.minimize(f, x0, jac=grad, method="BFGS", options={"gtol": 1e-5, "maxiter": 200})
+        except (ValueError, FloatingPointError):
+            return None
+    if not (np.isfinite(r.fun) and r.fun <= f0 and np.all(np.isfinite(r.x))):
+        return None
+    if r.status not in (0, 2) or np.max(np.abs(grad(r.x))) > 1e-3:  # 2: precision loss at the optimum
+        return None
+    r.nfev = int(r.nfev + r.njev * 2 * x0.size + 2 * x0.size)
+    return r
 
 
 def _simplex(x0, step=0.3):

@@ -37,7 +37,7 @@ from noisecontact import parse_config  # noqa: E402
 from noisecontact.langevin import ensemble  # noqa: E402
 from noisecontact.langevin.options import parse_langevin  # noqa: E402
 from noisecontact.rates.turnover import turnover_log_rate  # noqa: E402
-from noisecontact.rates.underdamped_mfpt import WEAK_FRICTION, grid_sizes, underdamped_log_rates  # noqa: E402
+from noisecontact.rates.underdamped_mfpt import grid_sizes, underdamped_log_rates, uses_energy_grid  # noqa: E402
 
 GEOS = {
     "sphere": "{geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}",
@@ -88,7 +88,8 @@ def measure(geo, r, barrier, s=0.5, ref=True):
     c0 = time.process_time()
     o = underdamped_log_rates(ls, np.array([s]), beta, eps, 0.5)
     cpu = time.process_time() - c0
-    rec = dict(geometry=geo, damping_ratio=r, barrier_kT=barrier, grid="energy" if r >= WEAK_FRICTION else "(x, w)",
+    rec = dict(geometry=geo, damping_ratio=r, barrier_kT=barrier,
+               grid="energy" if uses_energy_grid(o["damping_ratio"][0]) else "(x, w)",
                cells=list(grid_sizes(r)), log_mfpt_tau0=float(o["log_mfpt"][0]), estimate=float(o["rel_error"][0]),
                qs_estimate=float(o["qs_rel_error"][0]), cpu_s=cpu,
                ln_lambda_T=float(o["log_rate_qs"][0] + o["log_mfpt"][0]))

@@ -127,7 +127,7 @@ from scipy.special import erfcx, ndtr
 
 from ..contact.base import reduced_curvature, reduced_energy, reduced_force
 
-WEAK_FRICTION = 3.0  # omega_b tau_L from which the energy grid is used
+WEAK_FRICTION = 3.0  # omega_b tau_L from which the energy grid is used (see `uses_energy_grid`)
 CORE_BARRIER = 16.0  # above this barrier (kT) the core solve is used
 CORE_DEPTH = 14.0  # kT below the barrier where g = 1 is imposed
 EGRID_FINE = 1e-4  # energy grid: finest level spacing at E_b (kT) and x-grading scale at x1
@@ -910,11 +910,32 @@ def solve_point(c, x1, x2, b, x_wall, beta, eps, nx, nw, want_qs=True) -> Underd
     return _solve_grid(_Grid(c, x1, x2, b, x_wall, beta, eps, nx, nw), want_qs)
 
 
+def uses_energy_grid(damping_ratio) -> bool | np.ndarray:
+    """True where the energy grid serves omega_b tau_L (>= WEAK_FRICTION to a relative 1e-9:
+    omega_b tau_L = 3 asked for in a config arrives as 2.9999999999999996 or 3.0000000000000004
+    by the unit conversions, and both must get the same solver; the (x, w) grid served the
+    first, the energy grid the second)."""
+    return np.asarray(damping_ratio, dtype=float) >= WEAK_FRICTION * (1.0 - 1e-9)
+
+
+def xw_floor(damping_ratio: float) -> float:
+    """Floor of the (x, w) grid's error estimate as a fraction of its two Richardson steps
+    |cx| + |cw|: 0.1 up to omega_b tau_L = 1, rising as r^2.1 to 1 at r = 3.
+
+    Why: above r ~ 1 the single-direction Richardson steps stop being asymptotic while the
+    additivity check stays small (measured, sphere, P/Pc = 0.5, 40 kT, 480 x 112 cells: the
+    change of the raw solve at 960 x 224 over the one the steps predict, 3/4 (cx + cw), is
+    0.97 at r = 1, 0.45 at r = 2 and -0.02 at r = 3, where the steps are 1.4e-3 and -2.4e-3,
+    the additivity mismatch 2.4e-4, and the extrapolated value 1.0e-3 from the 960 x 224
+    solve and from the energy grid).  Below r = 1 the estimate is as before."""
+    return min(1.0, 0.1 * max(1.0, float(damping_ratio)) ** 2.1)
+
+
 def grid_sizes(damping_ratio: float, resolution: float = 1.0) -> tuple[int, int]:
     """(nx, nw) of the fine (x, w) solve: strong friction needs x cells (the thermal width at
     the barrier, the kinetic layer at b); at weak friction the energy grid's (nx, 0).
     Measured in scripts/bench_underdamped.py."""
-    if damping_ratio >= WEAK_FRICTION:  # energy grid: (x-cells, 0); the levels follow EGRID_*
+    if uses_energy_grid(damping_ratio):  # energy grid: (x-cells, 0); the levels follow EGRID_*
         return round(EGRID_NX * resolution), 0
     if damping_ratio < 0.3:
         nx, nw = 960, 48
@@ -989,7 +1010,7 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
         c, x1, x2 = a.coeffs[k], float(a.x1[k]), float(a.x2[k])
         shift = 0.5 * math.log(beta[k] * eps[k])  # t / tau0 = sqrt(beta eps) t_a
         args = (c, x1, x2, absorb_at * x1, landscape.x_wall, beta[k], eps[k])
-        if out["damping_ratio"][k] >= WEAK_FRICTION:
+        if uses_energy_grid(out["damping_ratio"][k]):
             ex, _ = grid_sizes(float(out["damping_ratio"][k]), resolution)
             gr = energy_grid_growth(float(beta[k] * a.barrier[k])) / resolution
             pts = [solve_point_energy(*args, n1, g1, quasi_stationary)
@@ -1007,7 +1028,7 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
             fine, half_x, half_w, joint = (getattr(p, key) for p in pts)
             cx, cw = (fine - half_x) / 3.0, (fine - half_w) / 3.0
             out[key][k] = fine + cx + cw + sign * shift
-            left = max(abs(joint - (half_x + half_w - fine)), 0.1 * (abs(cx) + abs(cw)))
+            left = max(abs(joint - (half_x + half_w - fine)), xw_floor(out["damping_ratio"][k]) * (abs(cx) + abs(cw)))
             out[err][k] = math.expm1(left) if math.isfinite(left) else math.nan
     return out
 
@@ -1037,4 +1058,4 @@ def underdamped_cpu_seconds(damping_ratio) -> np.ndarray:
     with the quasi-stationary eigenvalue, on a machine at load average ~15),
     scripts/bench_underdamped.py."""
     r = np.asarray(damping_ratio, dtype=float)
-    return np.where(r < WEAK_FRICTION, 8.0, 10.0)
+    return np.where(uses_energy_grid(r), 10.0, 8.0)

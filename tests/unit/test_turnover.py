@@ -80,7 +80,9 @@ def test_turnover_matches_exact_solver(barrier, r):
     # MM is 1.0% off (3.1% at 20 kT: the O(kT/Delta U) term is larger at weak friction).
     beta, eps = _beta_eps(SPHERE, 0.5, barrier, r)
     mm = T.turnover_log_rate(SPHERE, np.array([0.5]), beta, eps)["log_rate"][0]
-    ex = U.underdamped_log_rates(SPHERE, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)
+    # the exact solver at half its default resolution (estimate a few 1e-3 at most, 4x
+    # cheaper): the tolerance is the formula's percent-level error plus that estimate
+    ex = U.underdamped_log_rates(SPHERE, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False)
     tol = 0.6 / barrier + ex["rel_error"][0]
     assert ex["rel_error"][0] < 0.15
     assert abs(mm + ex["log_mfpt"][0]) < tol, (mm, -ex["log_mfpt"][0], tol)

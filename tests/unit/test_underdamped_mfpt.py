@@ -47,14 +47,28 @@ def test_boltzmann_density_is_stationary_to_roundoff(geo, s, barrier, r):
     assert np.all(G.pi > 0)
 
 
+def test_solver_switch_at_weak_friction_is_robust_to_rounding():
+    # omega_b tau_L = 3 from a config arrives as 2.9999999999999996 for the sphere (unit
+    # conversions); it got the (x, w) grid while the flat punch's 3.0 got the energy grid,
+    # and the quick benchmark's "40 kT miss" was the (x, w) grid's.  One switch, to 1e-9.
+    for r in (3.0, 2.9999999999999996, 3.0000000000000004, 30.0):
+        assert U.uses_energy_grid(r) and U.grid_sizes(r) == (U.EGRID_NX, 0)
+    assert not U.uses_energy_grid(2.99) and U.grid_sizes(2.99)[1] > 0
+    # the (x, w) estimate's floor: 0.1 of the Richardson steps up to r = 1, all of them at 3
+    assert U.xw_floor(0.01) == U.xw_floor(1.0) == 0.1 and U.xw_floor(2.9999999) == 1.0
+    assert 0.1 < U.xw_floor(2.0) < 1.0
+
+
 def test_overdamped_limit_matches_exact_quadrature():
     # omega_b tau_L -> 0: T -> the overdamped MFPT (rates/mfpt.py, ~1e-10 accurate).  The
     # leading correction is the kinetic boundary layer at the absorbing point, O(r) (measured
     # +1.45e-3 in ln T at r = 0.01, 5 kT, i.e. ~0.15 r): at r = 0.002 it is below 5e-4, so
-    # the tolerance 2e-3 is mostly the solver's own accuracy budget.
-    for geo, barrier in (("sphere", 5.0), ("sphere", 20.0), ("flat", 5.0)):
+    # the tolerance 2e-3 is mostly the solver's own accuracy budget.  Half the default
+    # resolution (4x cheaper; its estimate must still be below 2e-3); the sphere at 5 kT
+    # through the method's SI adapter is test_methods_underdamped.py's.
+    for geo, barrier in (("sphere", 20.0), ("flat", 5.0)):
         ls, a, beta, eps = _problem(geo, 0.5, barrier, 0.002)
-        o = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)
+        o = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False)
         od = contact_log_mfpt(ls, np.array([0.5]), np.array([beta]), 0.5)[0]
         assert abs(o["log_mfpt"][0] - od) < 2e-3, (geo, barrier, o["log_mfpt"][0] - od)
         assert o["rel_error"][0] < 2e-3
@@ -66,9 +80,10 @@ def test_kinetic_boundary_layer_correction_grows_linearly():
     ls, a, beta, eps1 = _problem("sphere", 0.5, 5.0, 0.01)
     od = contact_log_mfpt(ls, np.array([0.5]), np.array([beta]), 0.5)[0]
     d = []
-    for r in (0.01, 0.02):
+    for r in (0.01, 0.02):  # half the default resolution: estimates ~1e-5, far below d
         eps = r * r / float(a.k1[0])
-        o = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)
+        o = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False)
+        assert o["rel_error"][0] < 1e-4
         d.append(o["log_mfpt"][0] - od)
     assert 0 < d[0] < d[1]
     assert 1.6 < d[1] / d[0] < 2.4  # linear in r (plus the O(r^2) term)
@@ -233,19 +248,21 @@ def test_energy_grid_error_estimate_covers_the_error_of_a_coarser_solve():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("geo", ["sphere", pytest.param("flat", marks=pytest.mark.xfail(
-    strict=True, reason="known miss since the energy-grid estimator of 764cea2: at the flat punch, omega_b tau_L "
-                        "= 3, 5 kT the two grids differ by 9.9e-4 in ln T against estimates summing to 9.0e-4 "
-                        "(5.8e-4 energy grid + 3.2e-4 (x, w) x-halving); docs/rates.md"))])
+@pytest.mark.parametrize("geo", ["sphere", "flat"])
 def test_energy_grid_agrees_with_phase_space_grid_at_moderate_friction(geo):
     # at omega_b tau_L = 3 both discretisations apply: the energy grid (the method's choice
-    # there) and the (x, w) grid at 1.5x its default resolution must agree within the sum of
-    # their error estimates
+    # there) and the (x, w) grid, extrapolated in both directions from its default
+    # 480 x 112 cells (hx, hw: halved in x, in w; the raw solve's w error is 4e-3 at the
+    # punch, so a raw (x, w) solve is no yardstick: that was the strict xfail of the
+    # previous session, 9.9e-4 against a raw 360 x 288 solve with its x change only).
+    # Tolerance: the energy grid's estimate plus 0.1 of the (x, w) Richardson steps (the
+    # (x, w) estimate below r = 1; at 5 kT it holds at r = 3: measured, punch, the
+    # extrapolations from 480 x 112 and 960 x 224 agree within 1e-4, the steps are 4e-3)
     ls, a, beta, eps = _problem(geo, 0.5, 5.0, 3.0)
     new = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, quasi_stationary=False)
     args = (a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps)
-    fine = U.solve_point(*args, 360, 288, want_qs=False).log_mfpt
-    half = U.solve_point(*args, 180, 288, want_qs=False).log_mfpt
+    f, hx, hw = (U.solve_point(*args, nx, nw, want_qs=False).log_mfpt for nx, nw in ((480, 112), (240, 112), (480, 56)))
+    cx, cw = (f - hx) / 3.0, (f - hw) / 3.0
     shift = 0.5 * math.log(beta * eps)
-    old_err = abs(fine - half)  # the (x, w) grid's x-halving change (its w error is smaller here)
-    assert abs(new["log_mfpt"][0] - (fine + shift)) < new["rel_error"][0] + old_err
+    diff = abs(new["log_mfpt"][0] - (f + cx + cw + shift))
+    assert diff < new["rel_error"][0] + 0.1 * (abs(cx) + abs(cw)), (diff, new["rel_error"][0], cx, cw)

@@ -110,7 +110,9 @@ Accuracy (rate error estimate `rel_error`, checked against solves at 2x resoluti
 scripts/bench_underdamped.py; CPU seconds per point on one core at the default
 resolution): see docs/rates.md for the measured table.
 * omega_b tau_L < WEAK_FRICTION, (x, w) grid, 1-40 kT, sphere, flat punch, cone: estimate
-  <= ~3e-4 at omega_b tau_L <= 1 (measured errors a few 1e-6), 4-10 CPU s.
+  <= ~3e-4 at omega_b tau_L <= 1 (measured errors a few 1e-6), 4-10 CPU s; between 1 and 3
+  the estimate's floor rises to the whole Richardson step (`xw_floor`; at r = 3, 40 kT the
+  extrapolated value is 1.0e-3 off, the raw 480 x 112 solve 2e-5).
 * omega_b tau_L >= WEAK_FRICTION, energy grid: four solves (nx, g), (nx, 2g), (nx, 4g),
   (nx/2, g) at nx = EGRID_NX, g = 0.04 up to 10 kT and 0.08 above; docs/rates.md has the
   measured errors against 2x resolution.
@@ -928,7 +930,8 @@ def xw_floor(damping_ratio: float) -> float:
     0.97 at r = 1, 0.45 at r = 2 and -0.02 at r = 3, where the steps are 1.4e-3 and -2.4e-3,
     the additivity mismatch 2.4e-4, and the extrapolated value 1.0e-3 from the 960 x 224
     solve and from the energy grid).  Below r = 1 the estimate is as before."""
-    return min(1.0, 0.1 * max(1.0, float(damping_ratio)) ** 2.1)
+    r = float(damping_ratio)
+    return 0.1 if r <= 1.0 + 1e-9 else min(1.0, 0.1 * r**2.1)  # r = 1 to 1e-9: exactly 0.1
 
 
 def grid_sizes(damping_ratio: float, resolution: float = 1.0) -> tuple[int, int]:
@@ -994,7 +997,9 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     returned values (the directions separately: a joint halving alone can hide the error by a
     coincidental cancellation of the x and w errors).  For errors additive in the two
     directions, j = hx + hw - f; the mismatch |j - (hx + hw - f)| measures what the
-    extrapolation leaves and is the estimate, floored at a tenth of the corrections' sum.
+    extrapolation leaves and is the estimate, floored at `xw_floor` (a tenth up to
+    omega_b tau_L = 1, rising to one at 3) of the corrections' sum: above r ~ 1 the steps
+    stop being asymptotic while the mismatch stays small (measured at 40 kT, `xw_floor`).
 
     Energy grid (omega_b tau_L >= WEAK_FRICTION): solves f at (EGRID_NX, growth g from
     `energy_grid_growth`), at 2 g and 4 g, and at half the x-cells and g; returned: the

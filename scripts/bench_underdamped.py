@@ -148,7 +148,11 @@ def merge(args, record):
     for rec in rows:
         _add_row(table, rec)
     print(table.markdown())
-    record.write(args.json, [table], facts=_facts(rows), notes=["merged from: " + "; ".join(notes)])
+    path = record.write(args.json, [table], facts=_facts(rows), notes=["merged from: " + "; ".join(notes)])
+    if args.label:  # its own section in docs/benchmarks.md (sections are keyed by this name)
+        rec = json.loads(path.read_text(encoding="utf-8"))
+        rec["benchmark"] = args.label
+        path.write_text(json.dumps(rec, indent=1) + "\n", encoding="utf-8")
     return 0
 
 
@@ -167,6 +171,8 @@ def main(argv=None):
                                      "(e.g. to split --quick over processes: see --merge)")
     ap.add_argument("--merge", nargs="+", metavar="JSON", help="combine the rows of these JSON files "
                                                                 "(runs of this script) into --json and exit")
+    ap.add_argument("--label", help="with --merge: the section name in docs/benchmarks.md (e.g. "
+                                    "bench_underdamped_full, so the full table stands beside the quick one)")
     add_json_option(ap, __file__)
     args = ap.parse_args(argv)
     record = BenchRecord(__file__, args, __doc__)

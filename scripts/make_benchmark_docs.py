@@ -20,6 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _benchjson import ROOT, Table  # noqa: E402
 
 ORDER = ["bench_langevin", "bias_underdamped", "bench_accuracy", "bench_rare", "bench_analytic", "bench_underdamped",
+         "bench_underdamped_full",
          "bench_systems", "bench_scaling"]
 TITLES = {
     "bench_langevin": "Langevin engine throughput against plain baselines",
@@ -28,12 +29,14 @@ TITLES = {
     "bench_rare": "Rare events: AMS against brute force",
     "bench_analytic": "Deterministic methods: kramers and mfpt",
     "bench_underdamped": "The exact underdamped solver: accuracy against 2x resolution, CPU time, BAOAB",
+    "bench_underdamped_full": "The exact underdamped solver, full table (3 geometries x omega_b tau_L x barrier)",
     "bench_systems": "Rolling and fibrils",
     "bench_scaling": "Sweep machinery: workers, shards, merge",
 }
 PAGES = {  # where the engine is described (relative to docs/)
     "bench_langevin": "langevin.md", "bias_underdamped": "langevin.md", "bench_accuracy": "langevin.md",
     "bench_rare": "rare-events.md", "bench_analytic": "rates.md", "bench_underdamped": "rates.md",
+    "bench_underdamped_full": "rates.md",
     "bench_systems": "systems.md", "bench_scaling": "cluster.md",
 }
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 import time
 from pathlib import Path
@@ -140,7 +141,8 @@ def merge(args, record):
     for path in args.merge:
         rec = json.loads(Path(path).read_text(encoding="utf-8"))
         rows += rec["facts"]["rows"]
-        notes.append(f"{Path(path).name}: `{rec['command']}`, {rec['date']}, load {rec['load']['start']} -> "
+        cmd = re.sub(r"--json (\S+)", lambda m: "--json " + Path(m.group(1)).name, rec["command"])  # no outside paths
+        notes.append(f"{Path(path).name}: `{cmd}`, {rec['date']}, load {rec['load']['start']} -> "
                      f"{rec['load']['end']}")
     order = {g: k for k, g in enumerate(GEOS)}
     rows.sort(key=lambda r: (order.get(r["geometry"], 9), r["damping_ratio"], r["barrier_kT"]))

@@ -77,6 +77,9 @@ def parse_nu(text):
 @click.option("--free", "free", multiple=True, metavar="Pc",
               help="Fit Pc although the HDF5 file gives the geometry's value.")
 @click.option("--method", default=None, help="HDF5: the method whose events to fit (default: the only one).")
+@click.option("--select", "select", multiple=True, metavar="NAME=LO:HI",
+              help="Fit only the conditions in a range (magnitudes, SI; LO or HI may be empty): load, "
+                   "loading_rate, start_load or noise (K or kT). Repeatable (all must hold).")
 @click.option("--bootstrap", type=click.IntRange(min=0, max=100000), default=100, show_default=True,
               help="Parametric bootstrap resamples (0: profile intervals only).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Bootstrap seed.")
@@ -88,8 +91,8 @@ def parse_nu(text):
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="Write survival curves / rupture-load densities with the fit to this PNG.")
 @click.option("--save", is_flag=True, help="Also write the fit into the HDF5 file under /fit_events/<label>/<method>.")
-def fit_events_command(data_path, model, nu_text, fix, free, method, bootstrap, seed, no_compare, m, tau_L,
-                       as_json, plot_path, save):
+def fit_events_command(data_path, model, nu_text, fix, free, method, select, bootstrap, seed, no_compare, m,
+                       tau_L, as_json, plot_path, save):
     """Maximum-likelihood fit of ln k(P) to per-event data: clamp lifetimes (censored
     allowed) or ramp rupture loads (with their loading rate), at one or several noise
     strengths, with profile-likelihood and bootstrap intervals and the AIC of the nu choices."""
@@ -109,7 +112,9 @@ def fit_events_command(data_path, model, nu_text, fix, free, method, bootstrap, 
         from .plotting import check_png_path
 
         check_png_path(plot_path)
-    data = read_events(data_path, method=method, m=m, tau_L=tau_L)
+    from .events.data import select_conditions
+
+    data = select_conditions(read_events(data_path, method=method, m=m, tau_L=tau_L), select)
     if save and data.input_kind != "hdf5":
         raise InputError("--save writes into an HDF5 results file; the input is a CSV table")
     for name in free:

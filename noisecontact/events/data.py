@@ -102,6 +102,50 @@ class EventData:
         return out
 
 
+#: what `--select` may restrict: the conditions of an experiment, never the outcome (selecting
+#: on rupture loads or lifetimes would truncate the data the likelihood describes)
+SELECTABLE = {"load": "clamp", "loading_rate": "ramp", "start_load": "ramp", "noise": None}
+
+
+def select_conditions(data: EventData, items) -> EventData:
+    """The events whose conditions lie in every range of `items` ("NAME=LO:HI", LO or HI may be
+    empty; magnitudes in SI: load and start_load in N, loading_rate in N/s, noise in the
+    data's own K (m^2/s^3) or kT (J)); bad input: one line naming the item (InputError)."""
+    keep = np.ones(len(data), dtype=bool)
+    said = []
+    for item in items:
+        name, eq, rng = str(item).partition("=")
+        name = name.strip()
+        if not eq or name not in SELECTABLE:
+            raise InputError(f"--select {item}: expected NAME=LO:HI with NAME one of {', '.join(SELECTABLE)}")
+        kind = SELECTABLE[name]
+        if kind is not None and kind != data.kind:
+            raise InputError(f"--select {item}: {name} is a condition of {kind} events; these are {data.kind} events")
+        lo_t, colon, hi_t = rng.partition(":")
+        try:
+            lo = float(lo_t) if lo_t.strip() else -np.inf
+            hi = float(hi_t) if hi_t.strip() else np.inf
+        except ValueError:
+            lo = hi = np.nan
+        if not colon or np.isnan(lo) or np.isnan(hi) or not lo <= hi:
+            raise InputError(f"--select {item}: the range must read LO:HI (numbers, LO <= HI; either may be empty)")
+        if name == "noise":
+            if data.noise is None:
+                raise InputError(f"--select {item}: the events carry no noise values (one unnamed noise strength)")
+            v = data.noise
+        else:
+            v = {"load": data.load, "loading_rate": data.rate, "start_load": data.start}[name]
+        keep &= (np.abs(v) >= abs(lo) if lo > -np.inf else True) & (np.abs(v) <= abs(hi) if hi < np.inf else True)
+        said.append(f"{name} in [{lo_t.strip() or '-inf'}, {hi_t.strip() or 'inf'}]")
+    if not items:
+        return data
+    if not keep.any():
+        raise InputError(f"{data.source}: --select {' '.join(map(str, items))} leaves no events")
+    out = data.subset(keep)
+    note = f"selected {int(keep.sum())} of {keep.size} events: {', '.join(said)}"
+    return replace(out, notes=tuple(out.notes) + (note,))
+
+
 def noise_weights(noise, kind):
     """(w = noise_ref / noise per event, noise_ref): the reference is the smallest noise
     strength (the highest barrier), so delta_G_over_kT is the largest barrier of the data."""

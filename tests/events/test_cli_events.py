@@ -142,3 +142,18 @@ def test_hdf5_ramp_events_and_save_round_trip(quick_results, tmp_path, capsys):
 def test_hdf5_without_events_is_refused(quick_results, capsys):
     code, out, err = _run(["fit-events", quick_results], capsys)
     assert code == 2 and "no stored events" in err
+
+
+def test_select_conditions(ramp_csv, capsys):
+    """--select keeps the conditions in a range (here the slower of two loading rates) and says so;
+    a selection on a non-condition, a bad range or an empty result is one line, exit 2."""
+    code, out, err = _run(["fit-events", ramp_csv, "--fix", "Pc=-2e-5", "--bootstrap", "0", "--no-compare",
+                           "--select", "loading_rate=:1e-3", "--json"], capsys)
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["n_events"] == 100 and any("selected 100 of 200 events" in n for n in d["data"]["notes"]), d["data"]
+    for args, expect in ((["--select", "rupture_load=1:2"], "NAME one of"), (["--select", "load=1e-6:2e-6"],
+                         "condition of clamp events"), (["--select", "loading_rate=1e-2"], "must read LO:HI"),
+                         (["--select", "loading_rate=5:1"], "LO <= HI"), (["--select", "loading_rate=1:2"], "leaves no")):
+        code, out, err = _run(["fit-events", ramp_csv, "--bootstrap", "0", *args], capsys)
+        assert code == 2 and expect in err and len(err.strip().splitlines()) == 1, (args, err)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import InputError
-from ..store.fits import edit_in_copy
+from ..store.fits import edit_in_copy, write_parameter_attrs
 
 GROUP = "fit_events"
 
@@ -33,12 +33,7 @@ def save_event_fit(path, d: dict, method: str) -> str:
         g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         g.attrs["noisecontact_version"] = __version__
         g.attrs["model"] = d["model"]
-        for name, p in d["parameters"].items():
-            g.attrs[name] = np.nan if p["value"] is None else p["value"]
-            g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
-            g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
-                                              np.nan if p["ci_high"] is None else p["ci_high"]])
-            g.attrs[f"{name}_fixed"] = p["fixed"]
+        write_parameter_attrs(g, d["parameters"])
         for k in ("log_likelihood", "aic", "n_events", "n_censored"):
             g.attrs[k] = np.nan if d[k] is None else d[k]
         check()

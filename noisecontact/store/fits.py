@@ -82,6 +82,21 @@ def edit_in_copy(path, write) -> None:
         raise
 
 
+def write_parameter_attrs(g, parameters: dict) -> None:
+    """Each fitted parameter's {value, stderr, ci_low, ci_high, fixed} (a fit's to_dict())
+    as attributes NAME, NAME_stderr, NAME_ci, NAME_fixed of group g, None as NaN; entries
+    that are None (parameters the model does not have) are left out. Shared by the saved
+    collapse fits and the saved event fits (events/save.py)."""
+    for name, p in parameters.items():
+        if p is None:
+            continue
+        g.attrs[name] = np.nan if p["value"] is None else p["value"]
+        g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
+        g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
+                                          np.nan if p["ci_high"] is None else p["ci_high"]])
+        g.attrs[f"{name}_fixed"] = p["fixed"]
+
+
 def _write_fit(h5, fit, method) -> str:
     key = f"collapse/{fit.spec.label}/{method}"
     if key in h5:
@@ -94,14 +109,7 @@ def _write_fit(h5, fit, method) -> str:
     g.attrs["model"] = fit.spec.model
     g.attrs["prefactor"] = fit.spec.prefactor
     g.attrs["divide_by_load"] = fit.spec.divide_by_load
-    for name, p in d["parameters"].items():
-        if p is None:
-            continue
-        g.attrs[name] = np.nan if p["value"] is None else p["value"]
-        g.attrs[f"{name}_stderr"] = np.nan if p["stderr"] is None else p["stderr"]
-        g.attrs[f"{name}_ci"] = np.array([np.nan if p["ci_low"] is None else p["ci_low"],
-                                          np.nan if p["ci_high"] is None else p["ci_high"]])
-        g.attrs[f"{name}_fixed"] = p["fixed"]
+    write_parameter_attrs(g, d["parameters"])
     for k in ("rms", "aic", "bic", "n_points"):
         g.attrs[k] = np.nan if d[k] is None else d[k]
     if d["ln_nu0_per_load"]:

@@ -77,6 +77,7 @@ FAMILIES = {
     "langevin_cone": lambda: _contact("langevin", "overdamped", geometry="cone"),
     "ramp_overdamped": lambda: _ramp("overdamped"),
     "ramp_underdamped": lambda: _ramp("underdamped"),
+    "ramp_contact": lambda: _ramp("contact"),
     "rolling": _rolling,
 }
 

@@ -13,10 +13,12 @@ stopped by `max_wall_s` keeps its finished pulls, censors the pulls in flight at
 they reached and drops the pulls not started (stop_reason = max_wall_s; not reproducible,
 since it depends on the machine's speed).
 
-Models: overdamped, contact_overdamped (steppers.overdamped's step) and underdamped
-(steppers.underdamped's BAOAB step); the inertial contact model (eq. A4) is not available
-under a ramp.  dt: the smallest auto step of the clamp problems at the start load, half-way
-to Pc and 90% of the way (the well stiffens toward low loads), or langevin.dt.
+Models: overdamped, contact_overdamped (steppers.overdamped's step), underdamped
+(steppers.underdamped's BAOAB step) and the inertial contact model, eq. A4 with its moving
+load (steppers.ramp.contact_step; docs/physics.md, "Eq. A4 under a moving load").  dt: the
+smallest auto step of the clamp problems at the start load, half-way to Pc and 90% of the
+way (the well stiffens toward low loads; `contact` also at a start load below 1e-3, where
+the flat punch's A4 mass ~ (P/Pc)^2 is smallest), or langevin.dt.
 """
 from __future__ import annotations
 
@@ -31,7 +33,7 @@ from . import rng
 from .models import THETA, Stepper, build_problem, choose_dt
 
 #: Langevin models a ramp can run
-RAMP_MODELS = ("overdamped", "contact_overdamped", "underdamped")
+RAMP_MODELS = ("overdamped", "contact_overdamped", "underdamped", "contact")
 #: rows of the absorbing-point table b(s) on [s0, 1]
 ABSORB_TABLE = 4097
 
@@ -43,6 +45,8 @@ def ramp_problem(setup, opts, s0: float, K: float, loading_rate: float) -> dict:
     probs = [build_problem(setup, opts, s, K) for s in (sb, sb + 0.5 * (1 - sb), sb + 0.9 * (1 - sb))]
     p0 = build_problem(setup, opts, max(s0, SMALLEST_REDUCED_LOAD), K) if s0 < 1e-3 else probs[0]
     dt = min(choose_dt(p, opts) for p in probs)
+    if opts.model == "contact" and 0.0 < s0 < sb:  # the A4 mass is smallest at the start (flat punch)
+        dt = min(dt, choose_dt(build_problem(setup, opts, s0, K), opts))
     tu = p0.time_unit
     vs = loading_rate / abs(ls.critical_load) * tu  # d(P/Pc)/dt in model time units
     n_max = int(min(math.floor((1.0 - s0) / (vs * dt)), 2**62))
@@ -92,7 +96,8 @@ def _run_ramp_row(rc, setup, opts, seed, row_index, s0, K, loading_rate) -> dict
                          f"ramp time {(1 - s0) / rp['vs'] * rp['time_unit']:.3g} s) exceed langevin.max_steps = "
                          f"{opts.max_steps:.3g}; pull faster, raise max_steps, set t_max or lower the pull count")
     ud = p.model.stepper is Stepper.UNDERDAMPED
-    model_name = "underdamped" if ud else "overdamped"
+    contact = p.model.stepper is Stepper.CONTACT
+    model_name = "underdamped" if ud else "contact" if contact else "overdamped"
     scheme = 1 if opts.scheme == "heun" else 0
     out_t, out_s, out_c = np.empty(n), np.empty(n), np.empty(n, dtype=np.uint8)
     budget = rc.chunk_budget(RAMP_KERNEL_STEPS_PER_S)
@@ -130,7 +135,10 @@ def _run_ramp_row(rc, setup, opts, seed, row_index, s0, K, loading_rate) -> dict
         lo, hi, state, lanes, fsteps = fly
         ot, os_, oc = out_t[lo:hi], out_s[lo:hi], out_c[lo:hi]
         t_call = time.perf_counter()
-        if ud:
+        if contact:
+            fsteps += int(rk.contact_chunk(state, rp["abc"], rp["q0"], float(s0), rp["vs"], rp["btab"], p.qw, p.beta,
+                                           p.eps, rp["dt"], n_max, n_stop, THETA, ot, os_, oc, *lanes, budget))
+        elif ud:
             fsteps += int(rk.underdamped_chunk(state, rp["abc"], rp["q0"], float(s0), rp["vs"], rp["btab"], p.qw,
                                                p.beta, p.eps, rp["dt"], n_max, n_stop, THETA, ot, os_, oc, *lanes,
                                                budget))
@@ -175,9 +183,10 @@ def _started(lanes, model_name: str, n_batch: int, L: int) -> np.ndarray:
     """The trajectory numbers (within the batch) a stopped batch had started: 0 .. started-1
     (overdamped: a lane takes the next trajectory), or, underdamped, the pulls r, r + L, ...
     of each sequence r up to the one in flight (all of them if none is: the sequence's lane
-    finished; lanes move when compacted, their trajectory numbers with them)."""
+    finished; lanes move when compacted, their trajectory numbers with them); contact as
+    underdamped."""
     _fields, age, traj, ctl = lanes
-    if model_name != "underdamped":
+    if model_name not in ("underdamped", "contact"):
         return np.arange(int(ctl[1]))
     idx = np.arange(n_batch)
     last = np.full(L, -1, dtype=np.int64)

@@ -111,6 +111,24 @@ def parse_contact_protocol(raw: Mapping, methods):
     return parse_contact_system(raw, methods)
 
 
+def _check_contact_mass(landscape, s0: float) -> None:
+    """`langevin.model: contact` needs the A4 mass m (d delta/d a)^2 > 0 in the well at the
+    start load: the flat punch's vanishes at P = 0 (delta ~ P/a there), where eq. A4 loses its
+    inertia and no inertial step resolves it."""
+    from ..langevin.steppers.ramp import ramp_coefficients
+
+    abc = ramp_coefficients(landscape)
+    e = abc[1] + 2.0 * s0 * abc[2]
+    x2 = float(landscape.equilibria(np.array([max(s0, 1e-24)])).x2[0])
+    pw = np.array([5.0, 3.0, 2.0, 1.0, -1.0])
+    D = float(np.sum(pw * e * x2 ** (pw - 1.0)))
+    if not abs(D) > 0.0:
+        raise ConfigError("ramp.start", f"P0/Pc = {s0:g}: the {landscape.geometry} contact's A4 mass "
+                                        "m (d delta/d a)^2 vanishes in the well there (delta ~ P/a), so "
+                                        "langevin.model: contact cannot start there; allowed: P0/Pc in (0, 1) "
+                                        "for this geometry (or model: contact_overdamped)")
+
+
 def parse_ramp_system(raw: Mapping, methods) -> RampSetup:
     """The contact system under `protocol: ramp` (strict; one-line errors naming the key)."""
     sweep = raw.get("sweep")
@@ -170,6 +188,8 @@ def parse_ramp_system(raw: Mapping, methods) -> RampSetup:
         if lang.get("rare_events", "none") != "none":
             raise ConfigError("langevin.rare_events", "protocol: ramp runs every pull to its end (no rare-event "
                                                       "splitting); remove rare_events")
+        if lang.get("model") == "contact":
+            _check_contact_mass(landscape, start_value / Pc if start_kind == "newton" else start_value)
     setup = RampSetup(landscape, m, tau_L, absorb_at, "reduced", (), noise_kind, tuple(noise_values.tolist()),
                       start_kind=start_kind, start_value=float(start_value), rate_kind=rate_kind,
                       rate_values=tuple(float(r) for r in rates), rate_method=rate_method)

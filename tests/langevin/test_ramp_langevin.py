@@ -84,16 +84,18 @@ def test_rupture_loads_are_deterministic_and_seeded():
     assert a.tobytes() != c.tobytes()
 
 
-@pytest.mark.parametrize("section, key", [
-    ({"model": "contact"}, "langevin.model"),
-    ({"rare_events": "ams"}, "langevin.rare_events"),
+@pytest.mark.parametrize("geometry, section, key", [
+    ("sphere", {"model": "contact", "rare_events": "ams"}, "langevin.rare_events"),
+    ("sphere", {"rare_events": "ams"}, "langevin.rare_events"),
+    ("flat", {"model": "contact"}, "ramp.start"),  # the punch's A4 mass vanishes at P = 0
 ])
-def test_ramp_langevin_refuses_what_it_cannot_run(section, key):
+def test_ramp_langevin_refuses_what_it_cannot_run(geometry, section, key):
     from noisecontact.errors import ConfigError
 
     with pytest.raises(ConfigError) as exc:
-        parse_config(ramp_yaml(method=["langevin"], langevin=section))
+        parse_config(ramp_yaml(geometry, method=["langevin"], langevin=section))
     assert str(exc.value).startswith(key)
+    parse_config(ramp_yaml(geometry, start={"reduced": 0.2}, method=["langevin"], langevin={"model": "contact"}))
 
 
 def test_a_ramp_too_slow_for_max_steps_is_refused():

@@ -21,7 +21,8 @@ def _cfg(model="overdamped", **lv):
     opts = dict(dict(model=model, target_rel_error=0.1, batch_trajectories=40, lanes=16), **lv)
     start = {"reduced": 0.5} if model == "underdamped" else None
     extra = {"particle": {"tau_L": 0.01 * (0.1 / 134.0)}} if model == "underdamped" else {}  # omega_b tau_L ~ 0.1
-    return parse_config(ramp_yaml(rates=[3e-2], noise={"barrier_over_kT": [8.0]}, start=start, method=["langevin"],
+    rate = 3e-3 if model == "contact" else 3e-2  # contact: tau_c = 16 tau0; ~3000 steps per pull
+    return parse_config(ramp_yaml(rates=[rate], noise={"barrier_over_kT": [8.0]}, start=start, method=["langevin"],
                                   seed=4, langevin=opts, **extra))
 
 
@@ -68,7 +69,7 @@ class _StopAfter(rowstate.RowControl):
         return _Wrap()
 
 
-@pytest.mark.parametrize("model", ["overdamped", "underdamped"])
+@pytest.mark.parametrize("model", ["overdamped", "underdamped", "contact"])
 def test_ramp_row_in_bounded_calls_stops_and_resumes_bit_identically(tmp_path, model):
     cfg = _cfg(model)
     ref = _row(cfg)  # one kernel call per batch (the first budget covers it)
@@ -83,7 +84,7 @@ def test_ramp_row_in_bounded_calls_stops_and_resumes_bit_identically(tmp_path, m
     _same(ref, _row(cfg, rowstate.RowControl(tmp_path, "another config", chunk_s=1e-9)))
 
 
-@pytest.mark.parametrize("model", ["overdamped", "underdamped"])
+@pytest.mark.parametrize("model", ["overdamped", "underdamped", "contact"])
 def test_max_wall_s_keeps_the_pulls_so_far_and_censors_those_in_flight(model):
     cfg = _cfg(model, max_wall_s=1e-9, target_rel_error=0.02)  # 2500 pulls; stop at the first kernel return
     r = _row(cfg, rowstate.RowControl(chunk_s=1e-9))

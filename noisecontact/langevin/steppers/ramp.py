@@ -39,14 +39,16 @@ import numpy as np
 
 from ..rng import next_double, normal, normal_finish, ziggurat_fast
 from . import FASTMATH
+from . import contact as ct
 from .lanes import IDLE_AGE, UNBOUNDED, compact_lanes, new_lane_state, refill_lane, restore_lanes, save_lanes
 from .overdamped import QMAX, guarded_step
 from .underdamped import step as underdamped_step
+from .vexp import vexp
 
 #: out_code values: ruptured by noise, reached Pc (mechanical rupture), stopped at t_max
 RUPTURED, AT_PC, CENSORED = 0, 1, 2
-#: rows of `fields` per lane: overdamped (q), underdamped (x, v)
-N_FIELDS_OVERDAMPED, N_FIELDS_UNDERDAMPED = 1, 2
+#: rows of `fields` per lane: overdamped (q), underdamped (x, v), contact (x, w)
+N_FIELDS_OVERDAMPED, N_FIELDS_UNDERDAMPED, N_FIELDS_CONTACT = 1, 2, 2
 
 
 def ramp_coefficients(landscape) -> np.ndarray:
@@ -368,9 +370,216 @@ def underdamped_chunk(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, n_
     return steps
 
 
+@nb.njit(inline="always")
+def _ecoeffs(t, s):
+    """e(s) = dc/ds = B + 2 s C: the compliance coefficients at load s (the A4 mass, `contact`)."""
+    s2 = 2.0 * s
+    return (t[5] + s2 * t[10], t[6] + s2 * t[11], t[7] + s2 * t[12], t[8] + s2 * t[13], t[9] + s2 * t[14])
+
+
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _frame(x, ix, g5, g3, g2, g1, gm, sev):
+    """a(x) = sqrt(eps_c) v d_s(x), d_s = d^2u/ds^2 = sum_k 2 C_k x^p_k (independent of s:
+    u is quadratic in s), given 1/x: the displacement rate of a walker at rest in x."""
+    x2 = x * x
+    return sev * (((g5 * x2 + g3) * x + g2) * x2 + g1 * x + gm * ix)
+
+
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _ct_drift(x, w, v0, e5, e3, e2, e1, em, g5, g3, g2, g1, gm, sev, ise, xmin, hh):
+    """The A step for h/2 under the moving load: w (the scaled displacement rate) is kept and
+    x' = (w - a(x)) / sqrt(mu(x)); midpoint (RK2) from the velocity v0 at x, as the clamp's
+    `_half_drift` (one division: 1/x and 1/|Q| from 1/(x Q))."""
+    xm = max(x + (0.5 * hh) * v0, xmin)
+    q = ct._q(xm, e5, e3, e2, e1, em)
+    iq = 1.0 / (xm * q)
+    ixm = q * iq
+    return x + (hh * ise) * (w - _frame(xm, ixm, g5, g3, g2, g1, gm, sev)) * (xm * xm) * (xm * abs(iq))
+
+
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def contact_step(guard, x, w, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, g5, g3, g2, g1, gm, sev, se, ise, xmin,
+                 hh, dt, theta, beta, xw):
+    """One BAOAB step of eq. A4 under the moving load (docs/physics.md, "Eq. A4 under a moving
+    load") in (x, w), w = sqrt(eps_c) (D x' + v d_s) = sqrt(mu) x' + a(x) the scaled rate of
+    the displacement delta: B kicks w by -(h/2) u'/sqrt(mu); A moves x at fixed w with
+    x' = (w - a(x))/sqrt(mu(x)) (the free flight delta'' = 0 of the kinetic term); O is the
+    exact OU of the velocity at fixed x, w = a + c (w - a) + sqrt((1 - c^2) / (beta x)) z,
+    c = exp(-h x / mu).  Landscape c and compliance e of the step's midpoint load, g = 2 C
+    (d_s), sev = sqrt(eps_c) v.  At v = 0 this is the clamp's `contact.step` in sigma = w
+    (to rounding).  Guard and elastic wall as there (at the wall x' -> -x': the restitution
+    of the contact radius, which the wall holds fixed).  Returns (x, w, act)."""
+    dt2 = dt * dt
+    xc = max(x, xmin)
+    f, k, s, rs, ix = ct._point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+    act = dt2 * k > theta * (s * s)
+    if guard:
+        w -= hh * f * rs / (1.0 + max(0.0, dt2 * k / (s * s) - theta))  # B
+    else:
+        w -= hh * f * rs
+    x = _ct_drift(x, w, (w - _frame(xc, ix, g5, g3, g2, g1, gm, sev)) * rs, e5, e3, e2, e1, em, g5, g3, g2, g1,
+                  gm, sev, ise, xmin, hh)  # A
+    xc = max(x, xmin)
+    _f, _k, s, rs, ix = ct._point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)  # (f, k unused)
+    a = _frame(xc, ix, g5, g3, g2, g1, gm, sev)
+    cf = vexp(-dt * xc * (rs * rs))  # O: exact OU of the velocity at fixed x, rate x / mu
+    w = a + cf * (w - a) + math.sqrt(max(0.0, 1.0 - cf * cf) * ix / beta) * z
+    x = _ct_drift(x, w, (w - a) * rs, e5, e3, e2, e1, em, g5, g3, g2, g1, gm, sev, ise, xmin, hh)  # A
+    if x > xw:  # elastic wall (flat punch): x' -> -x'
+        x = 2.0 * xw - x
+        xc = max(x, xmin)
+        f, k, s, rs, ix = ct._point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+        a = _frame(xc, ix, g5, g3, g2, g1, gm, sev)
+        w = 2.0 * a - w
+    else:
+        f, k, s, rs, ix = ct._point(max(x, xmin), c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+    act = act | (dt2 * k > theta * (s * s))
+    if guard:
+        w -= hh * f * rs / (1.0 + max(0.0, dt2 * k / (s * s) - theta))  # B
+    else:
+        w -= hh * f * rs
+    return x, w, act
+
+
+@nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _ct_sweep(guard, state, x, w, xo, wo, raw, flag, age, Le, abc, bl, s0, vs, dt, sev, se, ise, hh, theta, beta,
+              xw, n_end):
+    """One vectorised sweep of the contact ramp kernel over lanes [0, Le) (unguarded kicks;
+    a lane whose guard would act is flagged and redone in the rare pass)."""
+    nflag = 0
+    g5, g3, g2, g1, gm = 2.0 * abc[10], 2.0 * abc[11], 2.0 * abc[12], 2.0 * abc[13], 2.0 * abc[14]
+    for l in range(Le):
+        r, z, slow = ziggurat_fast(state, l)
+        raw[l] = r
+        x0 = x[l]
+        w0 = w[l]
+        xo[l] = x0
+        wo[l] = w0
+        a = age[l]
+        sm = s0 + vs * (max(a, 0) + 0.5) * dt
+        c5, c3, c2, c1, cm = _coeffs(abc, sm)
+        e5, e3, e2, e1, em = _ecoeffs(abc, sm)
+        b = bl[l]
+        xn, wn, act = contact_step(guard, x0, w0, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, g5, g3, g2, g1, gm,
+                                   sev, se, ise, 0.5 * b, hh, dt, theta, beta, xw)
+        a += 1
+        age[l] = a
+        fl = slow | act | (xn <= b) | (a >= n_end)
+        flag[l] = fl
+        nflag += fl
+        x[l] = xn
+        w[l] = wn
+    return nflag
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def contact_chunk(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, n_stop, theta, out_t, out_s, out_code,
+                  fields, age_s, traj_s, ctl, budget):
+    """The inertial contact model (eq. A4, `contact_step`) under the ramp, walkers started at
+    x0 = x2(s0) with a Maxwell velocity at the local temperature 1/(beta x0) (w = a(x0) +
+    z / sqrt(beta x0)); trajectory numbering, outputs and bounded calls as
+    `underdamped_chunk` (ruptures dated at the end of the step; lanes keep (x, w))."""
+    L = state.shape[1]
+    n = out_t.size
+    hh = 0.5 * dt
+    se = math.sqrt(eps)
+    ise = 1.0 / se
+    sev = se * vs
+    inv_ds = (btab.size - 1) / (1.0 - s0)
+    n_end = min(n_max, n_stop)
+    ab = _flat(abc)
+    g5, g3, g2, g1, gm = 2.0 * ab[10], 2.0 * ab[11], 2.0 * ab[12], 2.0 * ab[13], 2.0 * ab[14]
+    w_frame = _frame(x0, 1.0 / x0, g5, g3, g2, g1, gm, sev)
+    w_th = math.sqrt(1.0 / (beta * x0))
+    flds = np.zeros((N_FIELDS_CONTACT, L))
+    x = flds[0]
+    w = flds[1]
+    xo = np.empty(L)
+    wo = np.empty(L)
+    age = np.zeros(L, dtype=np.int64)
+    traj = np.full(L, -1, dtype=np.int64)
+    raw = np.empty(L, dtype=np.uint64)
+    flag = np.zeros(L, dtype=np.uint8)
+    bl = np.empty(L)
+    if ctl[0] == 0:
+        started = 0
+        for l in range(L):
+            x[l] = x0
+            w[l] = w_frame
+            if l < n:
+                traj[l] = l
+                w[l] = w_frame + w_th * normal(state, l)
+                started += 1
+            else:
+                age[l] = -IDLE_AGE
+        active = started
+        Le = L
+    else:
+        started, active, Le = restore_lanes(flds, age, traj, fields, age_s, traj_s, ctl)
+    steps = 0
+    work = 0
+    while active > 0 and work < budget:
+        _gather(btab, s0, vs, dt, inv_ds, age, bl, Le)
+        nflag = _ct_sweep(False, state, x, w, xo, wo, raw, flag, age, Le, ab, bl, s0, vs, dt, sev, se, ise, hh,
+                          theta, beta, xw, n_end)
+        steps += active
+        work += Le
+        if nflag == 0:
+            continue
+        for l in range(Le):  # rare: exact Gaussian tails, guarded kicks, rupture, refill
+            if flag[l] == 0:
+                continue
+            i = traj[l]
+            if i < 0:
+                x[l] = x0
+                w[l] = w_frame
+                age[l] = -IDLE_AGE
+                continue
+            k = age[l]
+            z = normal_finish(state, l, raw[l])
+            sm = s0 + vs * (k - 0.5) * dt
+            c5, c3, c2, c1, cm = _coeffs(ab, sm)
+            e5, e3, e2, e1, em = _ecoeffs(ab, sm)
+            b = _absorb_at(btab, s0, vs, dt, inv_ds, k - 1)
+            xn, wn, _act = contact_step(True, xo[l], wo[l], z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, g5, g3, g2,
+                                        g1, gm, sev, se, ise, 0.5 * b, hh, dt, theta, beta, xw)
+            x[l] = xn
+            w[l] = wn
+            hit = xn <= b
+            if hit or k >= n_end:
+                if hit:
+                    out_t[i] = k * dt
+                    out_s[i] = min(s0 + vs * k * dt, 1.0)
+                    out_code[i] = RUPTURED
+                elif k >= n_max:
+                    out_t[i] = (1.0 - s0) / vs
+                    out_s[i] = 1.0
+                    out_code[i] = AT_PC
+                else:
+                    out_t[i] = k * dt
+                    out_s[i] = min(s0 + vs * k * dt, 1.0)
+                    out_code[i] = CENSORED
+                nxt = i + L
+                x[l] = x0
+                if nxt < n:  # lane l's next pull (trajectories l, l + L, ...)
+                    traj[l] = nxt
+                    age[l] = 0
+                    w[l] = w_frame + w_th * normal(state, l)
+                    started += 1
+                else:
+                    traj[l] = -1
+                    age[l] = -IDLE_AGE
+                    w[l] = w_frame
+                    active -= 1
+        if active > 0 and active * 2 <= Le and Le > 8:
+            Le = compact_lanes(state, traj, age, flds, Le)
+    save_lanes(fields, age_s, traj_s, ctl, flds, age, traj, started, active, Le)
+    return steps
+
+
 def new_lanes(model: str, L: int):
     """The between-calls lane state of a fresh batch of `model` on L lanes."""
-    nf = N_FIELDS_UNDERDAMPED if model == "underdamped" else N_FIELDS_OVERDAMPED
+    nf = {"underdamped": N_FIELDS_UNDERDAMPED, "contact": N_FIELDS_CONTACT}.get(model, N_FIELDS_OVERDAMPED)
     return new_lane_state(nf, L)
 
 

@@ -141,6 +141,9 @@ def step(x, p, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
     return x, p
 
 
+#: the point evaluation and Q polynomial under public names, for the ramp kernel (steppers/ramp.py)
+point, q_poly = _point, _q
+
 #: rows of `fields` a chunked contact batch keeps per lane (x, p, f, k, s = sqrt(mu), 1/s)
 N_FIELDS = 6
 

@@ -391,7 +391,7 @@ def _ct_drift(x, w, v0, e5, e3, e2, e1, em, g5, g3, g2, g1, gm, sev, ise, xmin, 
     x' = (w - a(x)) / sqrt(mu(x)); midpoint (RK2) from the velocity v0 at x, as the clamp's
     `_half_drift` (one division: 1/x and 1/|Q| from 1/(x Q))."""
     xm = max(x + (0.5 * hh) * v0, xmin)
-    q = ct._q(xm, e5, e3, e2, e1, em)
+    q = ct.q_poly(xm, e5, e3, e2, e1, em)
     iq = 1.0 / (xm * q)
     ixm = q * iq
     return x + (hh * ise) * (w - _frame(xm, ixm, g5, g3, g2, g1, gm, sev)) * (xm * xm) * (xm * abs(iq))
@@ -411,7 +411,7 @@ def contact_step(guard, x, w, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, g5, g3,
     of the contact radius, which the wall holds fixed).  Returns (x, w, act)."""
     dt2 = dt * dt
     xc = max(x, xmin)
-    f, k, s, rs, ix = ct._point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+    f, k, s, rs, ix = ct.point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
     act = dt2 * k > theta * (s * s)
     if guard:
         w -= hh * f * rs / (1.0 + max(0.0, dt2 * k / (s * s) - theta))  # B
@@ -420,7 +420,7 @@ def contact_step(guard, x, w, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, g5, g3,
     x = _ct_drift(x, w, (w - _frame(xc, ix, g5, g3, g2, g1, gm, sev)) * rs, e5, e3, e2, e1, em, g5, g3, g2, g1,
                   gm, sev, ise, xmin, hh)  # A
     xc = max(x, xmin)
-    _f, _k, s, rs, ix = ct._point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)  # (f, k unused)
+    _f, _k, s, rs, ix = ct.point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)  # (f, k unused)
     a = _frame(xc, ix, g5, g3, g2, g1, gm, sev)
     cf = vexp(-dt * xc * (rs * rs))  # O: exact OU of the velocity at fixed x, rate x / mu
     w = a + cf * (w - a) + math.sqrt(max(0.0, 1.0 - cf * cf) * ix / beta) * z
@@ -428,11 +428,11 @@ def contact_step(guard, x, w, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, g5, g3,
     if x > xw:  # elastic wall (flat punch): x' -> -x'
         x = 2.0 * xw - x
         xc = max(x, xmin)
-        f, k, s, rs, ix = ct._point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+        f, k, s, rs, ix = ct.point(xc, c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
         a = _frame(xc, ix, g5, g3, g2, g1, gm, sev)
         w = 2.0 * a - w
     else:
-        f, k, s, rs, ix = ct._point(max(x, xmin), c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
+        f, k, s, rs, ix = ct.point(max(x, xmin), c5, c3, c2, c1, cm, e5, e3, e2, e1, em, se, ise)
     act = act | (dt2 * k > theta * (s * s))
     if guard:
         w -= hh * f * rs / (1.0 + max(0.0, dt2 * k / (s * s) - theta))  # B

@@ -21,7 +21,7 @@ from _benchjson import ROOT, Table  # noqa: E402
 
 ORDER = ["bench_langevin", "bias_underdamped", "bench_accuracy", "bench_rare", "bench_analytic", "bench_underdamped",
          "bench_underdamped_full",
-         "bench_systems", "bench_scaling"]
+         "bench_systems", "bench_scaling", "bench_ramp"]
 TITLES = {
     "bench_langevin": "Langevin engine throughput against plain baselines",
     "bias_underdamped": "Underdamped (BAOAB) time-step bias against the exact solver",
@@ -32,12 +32,13 @@ TITLES = {
     "bench_underdamped_full": "The exact underdamped solver, full table (3 geometries x omega_b tau_L x barrier)",
     "bench_systems": "Rolling and fibrils",
     "bench_scaling": "Sweep machinery: workers, shards, merge",
+    "bench_ramp": "Ramp kernels against the clamp kernels and a plain loop",
 }
 PAGES = {  # where the engine is described (relative to docs/)
     "bench_langevin": "langevin.md", "bias_underdamped": "langevin.md", "bench_accuracy": "langevin.md",
     "bench_rare": "rare-events.md", "bench_analytic": "rates.md", "bench_underdamped": "rates.md",
     "bench_underdamped_full": "rates.md",
-    "bench_systems": "systems.md", "bench_scaling": "cluster.md",
+    "bench_systems": "systems.md", "bench_scaling": "cluster.md", "bench_ramp": "ramps.md",
 }
 
 

@@ -15,7 +15,10 @@ code AT_PC) or the pull is stopped after n_stop steps (t_max: right-censored at 
 survived to, code CENSORED).  The steps are those of the clamp steppers:
 `overdamped.guarded_step` (Euler or Heun with the curvature guard; model 0 in x, model 1 in
 y = x^2/2 for `contact_overdamped`, with the Brownian-bridge kill and the exact reflection at
-a wall) and `underdamped.step` (BAOAB with its guard and elastic wall).
+a wall) and `underdamped.step` (BAOAB with its guard and elastic wall); the inertial contact
+model runs `contact_step`, the clamp's BAOAB step of eq. A4 (steppers/contact.py) written in
+the displacement rate w, whose A4 mass e(s) = B + 2 s C and moving frame move with the load
+(docs/physics.md, "Eq. A4 under a moving load").
 
 Structure (that of the clamp kernels, overdamped.run_chunk): a vectorised sweep steps every
 lane once (the generator's common path, the load point, the step, and a flag for anything
@@ -28,7 +31,7 @@ bit-identical to that loop.  Kernels run in bounded calls (`budget` lane-steps):
 live in (fields, age, traj, ctl) between calls (`lanes.py`), so any sequence of budgets gives
 the numbers of one unbounded call bit for bit (checkpoints, progress, max_wall_s).
 Trajectory numbering: overdamped, a lane whose pull ended takes the next trajectory (in lane
-order within a sweep); underdamped, lane l runs trajectories l, l + L, l + 2L, ...
+order within a sweep); underdamped and contact, lane l runs trajectories l, l + L, l + 2L, ...
 """
 from __future__ import annotations
 

@@ -118,6 +118,59 @@ def _gather(btab, s0, vs, dt, inv_ds, age, bl, Le):
         bl[l] = _absorb_at(btab, s0, vs, dt, inv_ds, max(age[l], 0))
 
 
+@nb.njit(inline="always")
+def _end_pull(out_t, out_s, out_code, i, k, hit, n_max, s0, vs, dt, lag):
+    """Record pull i's end after k steps (every kernel): ruptured, dated k - lag steps (lag 0.5:
+    the overdamped kernels date a crossing at mid-step; 0: the inertial ones at the step's end),
+    at Pc after n_max steps, or censored where it was stopped."""
+    if hit:
+        out_t[i] = (k - lag) * dt
+        out_s[i] = min(s0 + vs * (k - lag) * dt, 1.0)
+        out_code[i] = RUPTURED
+    elif k >= n_max:
+        out_t[i] = (1.0 - s0) / vs
+        out_s[i] = 1.0
+        out_code[i] = AT_PC
+    else:
+        out_t[i] = k * dt
+        out_s[i] = min(s0 + vs * k * dt, 1.0)
+        out_code[i] = CENSORED
+
+
+@nb.njit(inline="always")
+def _start_strided(state, traj, age, x, f, x0, base, scale, n, L):
+    """The inertial kernels' first pulls: lane l < n takes pull l from x0 with f = base + scale z
+    (its Maxwell velocity), the other lanes idle at (x0, base); returns the pulls started."""
+    started = 0
+    for l in range(L):
+        x[l] = x0
+        f[l] = base
+        if l < n:
+            traj[l] = l
+            f[l] = base + scale * normal(state, l)
+            started += 1
+        else:
+            age[l] = -IDLE_AGE
+    return started
+
+
+@nb.njit(inline="always")
+def _next_strided(state, l, i, L, n, traj, age, x, f, x0, base, scale):
+    """After pull i on lane l (inertial kernels): the lane's next pull i + L (its own stream)
+    from (x0, base + scale z), or the lane idles at (x0, base); returns (started, idled)."""
+    nxt = i + L
+    x[l] = x0
+    if nxt < n:
+        traj[l] = nxt
+        age[l] = 0
+        f[l] = base + scale * normal(state, l)
+        return 1, 0
+    traj[l] = -1
+    age[l] = -IDLE_AGE
+    f[l] = base
+    return 0, 1
+
+
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def _od_sweep(model, scheme, state, q, qo, raw, flag, age, Le, abc, bl, s0, vs, dt, inv_ds, ito_beta, sig,
               theta, qw, inv_ddt, n_end, bridge):
@@ -227,18 +280,7 @@ def overdamped_chunk(model, scheme, state, abc, ito, q0, s0, vs, btab, qw, beta,
                     hit = next_double(state, l) < math.exp(-qq)
             q[l] = xn
             if hit or k >= n_end:
-                if hit:
-                    out_t[i] = (k - 0.5) * dt
-                    out_s[i] = min(s0 + vs * (k - 0.5) * dt, 1.0)
-                    out_code[i] = RUPTURED
-                elif k >= n_max:
-                    out_t[i] = (1.0 - s0) / vs
-                    out_s[i] = 1.0
-                    out_code[i] = AT_PC
-                else:
-                    out_t[i] = k * dt
-                    out_s[i] = min(s0 + vs * k * dt, 1.0)
-                    out_code[i] = CENSORED
+                _end_pull(out_t, out_s, out_code, i, k, hit, n_max, s0, vs, dt, 0.5)
                 q[l] = q0
                 started, idled = refill_lane(l, traj, age, started, n)
                 active -= idled
@@ -301,16 +343,7 @@ def underdamped_chunk(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, n_
     bl = np.empty(L)
     ab = _flat(abc)
     if ctl[0] == 0:
-        started = 0
-        for l in range(L):
-            if l < n:
-                traj[l] = l
-                x[l] = x0
-                v[l] = v_th * normal(state, l)
-                started += 1
-            else:
-                age[l] = -IDLE_AGE
-                x[l] = x0
+        started = _start_strided(state, traj, age, x, v, x0, 0.0, v_th, n, L)
         active = started
         Le = L
     else:
@@ -342,31 +375,10 @@ def underdamped_chunk(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, n_
             v[l] = vn
             hit = xn <= b
             if hit or k >= n_end:
-                if hit:
-                    out_t[i] = k * dt
-                    out_s[i] = min(s0 + vs * k * dt, 1.0)
-                    out_code[i] = RUPTURED
-                elif k >= n_max:
-                    out_t[i] = (1.0 - s0) / vs
-                    out_s[i] = 1.0
-                    out_code[i] = AT_PC
-                else:
-                    out_t[i] = k * dt
-                    out_s[i] = min(s0 + vs * k * dt, 1.0)
-                    out_code[i] = CENSORED
-                nxt = i + L
-                if nxt < n:  # lane l's next pull (trajectories l, l + L, ...: the lane's own stream)
-                    traj[l] = nxt
-                    age[l] = 0
-                    x[l] = x0
-                    v[l] = v_th * normal(state, l)
-                    started += 1
-                else:
-                    traj[l] = -1
-                    age[l] = -IDLE_AGE
-                    x[l] = x0
-                    v[l] = 0.0
-                    active -= 1
+                _end_pull(out_t, out_s, out_code, i, k, hit, n_max, s0, vs, dt, 0.0)
+                st, idled = _next_strided(state, l, i, L, n, traj, age, x, v, x0, 0.0, v_th)
+                started += st
+                active -= idled
         if active > 0 and active * 2 <= Le and Le > 8:
             Le = compact_lanes(state, traj, age, flds, Le)
     save_lanes(fields, age_s, traj_s, ctl, flds, age, traj, started, active, Le)
@@ -505,16 +517,7 @@ def contact_chunk(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, n_stop
     flag = np.zeros(L, dtype=np.uint8)
     bl = np.empty(L)
     if ctl[0] == 0:
-        started = 0
-        for l in range(L):
-            x[l] = x0
-            w[l] = w_frame
-            if l < n:
-                traj[l] = l
-                w[l] = w_frame + w_th * normal(state, l)
-                started += 1
-            else:
-                age[l] = -IDLE_AGE
+        started = _start_strided(state, traj, age, x, w, x0, w_frame, w_th, n, L)
         active = started
         Le = L
     else:
@@ -550,30 +553,10 @@ def contact_chunk(state, abc, x0, s0, vs, btab, xw, beta, eps, dt, n_max, n_stop
             w[l] = wn
             hit = xn <= b
             if hit or k >= n_end:
-                if hit:
-                    out_t[i] = k * dt
-                    out_s[i] = min(s0 + vs * k * dt, 1.0)
-                    out_code[i] = RUPTURED
-                elif k >= n_max:
-                    out_t[i] = (1.0 - s0) / vs
-                    out_s[i] = 1.0
-                    out_code[i] = AT_PC
-                else:
-                    out_t[i] = k * dt
-                    out_s[i] = min(s0 + vs * k * dt, 1.0)
-                    out_code[i] = CENSORED
-                nxt = i + L
-                x[l] = x0
-                if nxt < n:  # lane l's next pull (trajectories l, l + L, ...)
-                    traj[l] = nxt
-                    age[l] = 0
-                    w[l] = w_frame + w_th * normal(state, l)
-                    started += 1
-                else:
-                    traj[l] = -1
-                    age[l] = -IDLE_AGE
-                    w[l] = w_frame
-                    active -= 1
+                _end_pull(out_t, out_s, out_code, i, k, hit, n_max, s0, vs, dt, 0.0)
+                st, idled = _next_strided(state, l, i, L, n, traj, age, x, w, x0, w_frame, w_th)
+                started += st
+                active -= idled
         if active > 0 and active * 2 <= Le and Le > 8:
             Le = compact_lanes(state, traj, age, flds, Le)
     save_lanes(fields, age_s, traj_s, ctl, flds, age, traj, started, active, Le)

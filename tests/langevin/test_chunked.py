@@ -5,10 +5,10 @@ calls and resumed from its checkpoint ends bit-identical; max_wall_s stops insid
 """
 from __future__ import annotations
 
-import signal
-
 import numpy as np
 import pytest
+
+from _rowstop import StopAfter
 
 from noisecontact import rowstate
 from noisecontact.langevin import ensemble, rng
@@ -71,50 +71,17 @@ def test_chunked_batch_is_bit_identical_to_one_call(model, extra):
     assert 0 < c1.sum() < n
 
 
-class _StopAfter(rowstate.RowControl):
-    """A RowControl whose rows are told to stop at their k-th kernel return (as a signal
-    arriving then would)."""
-
-    def __init__(self, journal_dir, k, **kw):
-        super().__init__(journal_dir, "cfg", every_s=1e9, chunk_s=1e-9, **kw)  # budget floor: 1e4 lane-steps
-        self.k = k
-        self.calls = 0
-
-    def row(self, engine, row):
-        cm = super().row(engine, row)
-        ctrl = self
-
-        class _Wrap:
-            def __enter__(self):
-                rr = cm.__enter__()
-                real = rr.between
-
-                def between(snapshot, progress=None):
-                    ctrl.calls += 1
-                    if ctrl.calls == ctrl.k:
-                        ctrl.stop_signum = signal.SIGTERM
-                    return real(snapshot, progress)
-
-                rr.between = between
-                return rr
-
-            def __exit__(self, *exc):
-                return cm.__exit__(*exc)
-
-        return _Wrap()
-
-
 @pytest.mark.parametrize("model,extra", [MODELS[0], MODELS[3]])
 def test_row_stopped_mid_batch_resumes_bit_identically(tmp_path, model, extra):
     cfg = _config(model, extra)
     ref = _row(cfg)
     for k in (3, 11):  # stop twice: inside the first batch, then inside a later one
-        ctrl = _StopAfter(tmp_path, k)
+        ctrl = StopAfter(tmp_path, k)
         with pytest.raises(rowstate.RowStopped):
             _row(cfg, ctrl)
         saved = list((tmp_path / "rows").glob("*.npz"))
         assert len(saved) == 1
-    resumed = _row(cfg, _StopAfter(tmp_path, 10**9))
+    resumed = _row(cfg, StopAfter(tmp_path, 10**9))
     _same(ref, resumed)
     # a checkpoint of another config is ignored (the row starts over: also identical)
     other = rowstate.RowControl(tmp_path, "another config", chunk_s=1e-9)

@@ -5,10 +5,10 @@ t_max censors the pulls still intact after t_max; the Kaplan-Meier statistics of
 pulls, and fit-events on them."""
 from __future__ import annotations
 
-import signal
-
 import numpy as np
 import pytest
+
+from _rowstop import StopAfter
 
 from noisecontact import rowstate
 from noisecontact.config import parse_config
@@ -41,34 +41,6 @@ def _same(a, b):
         assert x.dtype == y.dtype and x.tobytes() == y.tobytes(), k
 
 
-class _StopAfter(rowstate.RowControl):
-    """Rows told to stop at their k-th kernel return (as a signal arriving then would)."""
-
-    def __init__(self, journal_dir, k, **kw):
-        super().__init__(journal_dir, "cfg", every_s=1e9, chunk_s=1e-9, **kw)  # budget floor: 1e4 lane-steps
-        self.k, self.calls = k, 0
-
-    def row(self, engine, row):
-        cm, ctrl = super().row(engine, row), self
-
-        class _Wrap:
-            def __enter__(self):
-                rr = cm.__enter__()
-                real = rr.between
-
-                def between(snapshot, progress=None):
-                    ctrl.calls += 1
-                    if ctrl.calls == ctrl.k:
-                        ctrl.stop_signum = signal.SIGTERM
-                    return real(snapshot, progress)
-                rr.between = between
-                return rr
-
-            def __exit__(self, *exc):
-                return cm.__exit__(*exc)
-        return _Wrap()
-
-
 @pytest.mark.parametrize("model", ["overdamped", "underdamped", "contact"])
 def test_ramp_row_in_bounded_calls_stops_and_resumes_bit_identically(tmp_path, model):
     cfg = _cfg(model)
@@ -77,9 +49,9 @@ def test_ramp_row_in_bounded_calls_stops_and_resumes_bit_identically(tmp_path, m
     _same(ref, _row(cfg, rowstate.RowControl(chunk_s=1e-9)))  # calls of 1e4 lane-steps
     for k in (2, 7):  # stop twice: inside the first batch, then inside a later one
         with pytest.raises(rowstate.RowStopped):
-            _row(cfg, _StopAfter(tmp_path, k))
+            _row(cfg, StopAfter(tmp_path, k))
         assert len(list((tmp_path / "rows").glob("*.npz"))) == 1
-    _same(ref, _row(cfg, _StopAfter(tmp_path, 10**9)))
+    _same(ref, _row(cfg, StopAfter(tmp_path, 10**9)))
     # a checkpoint of another config is ignored (the row starts over: also identical)
     _same(ref, _row(cfg, rowstate.RowControl(tmp_path, "another config", chunk_s=1e-9)))
 

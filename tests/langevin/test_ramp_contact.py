@@ -2,7 +2,7 @@
 `contact_chunk`; docs/physics.md "Eq. A4 under a moving load", docs/ramps.md): the step
 integrates the moving-load equation to second order, at zero loading rate the ramp kernel is
 the clamp kernel (the same pulls, step for step), and at slow ramps with a small A4 inertia
-the rupture loads follow ramp_exact on the overdamped limit's exact rates (mfpt_contact)."""
+the rupture loads follow ramp_exact on the overdamped A4 model's exact rates (mfpt_contact)."""
 from __future__ import annotations
 
 import numpy as np
@@ -132,12 +132,14 @@ def _ramp_cfg(fl, rate, barrier, s0, **lv):
 
 
 def test_small_inertia_slow_ramp_matches_ramp_exact_on_mfpt_contact():
-    """eps_c -> 0 is the overdamped A4 model, whose exact rate is mfpt_contact.  c_f = 1.2 nm s
+    """Near eps_c -> 0 the inertial model is close to the overdamped A4 model, whose exact rate
+    is mfpt_contact (up to the metric factor below).  c_f = 1.2 nm s
     (eps_c = 4.1e-4), from P/Pc = 0.5 at 8 kT_c, v tau_c = 1e-2 (the ramp takes 50 tau_c, ~500
     relaxation times of the well), 100 pulls (SE of the mean 0.0077 Pc).  Two corrections of
     opposite sign remain at this eps_c: the inertial slowing (the clamp rate is 0.93x
     mfpt_contact at eps_c = 4e-4: +0.004 Pc in the mean) and the metric factor D(x) of the
-    zero-inertia limit's stationary density (docs/ramps.md, "Open question"; by quadrature
+    zero-inertia limit's stationary density (docs/ramps.md, "The zero-inertia limit is not
+    contact_overdamped"; by quadrature
     1.30x the rate at 8 kT_c: -0.013 Pc), each under 1.6 SE.  Measured -0.3 SE (mean) and
     -0.4 SE (std); asserted within 3 SE (2 comparisons, fixed seed)."""
     cfg = parse_config(_ramp_cfg(1.2e-9, 1e-2, 8.0, 0.5))

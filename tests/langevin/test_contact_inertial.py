@@ -1,11 +1,15 @@
-"""The inertial contact model (eq. A4) tends to its overdamped limit as inertia vanishes.
+"""The inertial contact model (eq. A4) approaches the overdamped A4 rate as inertia vanishes.
 
 eps_c = m U_b / (Pc^2 tau_c^2) scales as 1/m at fixed beta_c (the friction m a / c_f
-grows with m too), so raising m walks A4 toward `contact_overdamped`, whose rate the
-exact quadrature `mfpt_contact` gives.  Measured (3% runs): rate / quadrature = 0.27,
-0.63, 0.93, 1.03 at eps_c = 4e-2, 4e-3, 4e-4, 4e-5.  Asserted: the ratio rises
-monotonically (each step beyond 3 combined standard errors) and at eps_c = 4e-4 lies
-within 3 standard errors + 12% (the residual inertial correction, ~7%) of 1.
+grows with m too), so raising m walks A4 toward its zero-inertia limit.  That limit is
+`contact_overdamped` (whose rate the exact quadrature `mfpt_contact` gives) plus the
+metric drift of A4's position-dependent mass (docs/physics.md, "The zero-inertia limit"):
+predicted 1.13x the quadrature's rate at this point, measured 1.09 +- 0.01 at
+eps_c <= 1e-5 (docs/ramps.md).  Measured (3% runs): rate / quadrature = 0.27, 0.63, 0.93,
+1.03 at eps_c = 4e-2, 4e-3, 4e-4, 4e-5.  Asserted: the ratio rises monotonically (each
+step beyond 3 combined standard errors) and at eps_c = 4e-4 lies within 3 standard errors
++ 12% of 1 (the residual inertial correction and the metric factor: 1 is a yardstick
+here, not the limit).
 """
 import math
 

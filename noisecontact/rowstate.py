@@ -76,18 +76,24 @@ class RowControl:
         self.stop_signum = None  # set by the deferring handler of `activate`
         self.in_row = False
         self.unit_method = ""  # the sweep method of the work unit (checkpoint names)
+        #: a process pool (`.map`, optionally `.imap_unordered`, `.workers`) a long row may
+        #: spread its independent pieces over (AMS replicas), or None; set by the sweep
+        #: when it runs a single work unit in its own process, never sent to workers
+        self.pool = None
 
     def for_unit(self, method: str) -> "RowControl":
         """A copy for one work unit of `method` (its rows' checkpoints carry the name)."""
         c = RowControl(self.journal_dir, self.config_sha256, quiet=self.quiet, every_s=self.every_s,
                        report_every_s=self.report_every_s, chunk_s=self.chunk_s)
         c.unit_method = method
+        c.pool = self.pool
         return c
 
     def __getstate__(self):  # sent to workers: no signal state
         d = dict(self.__dict__)
         d["stop_signum"] = None
         d["in_row"] = False
+        d["pool"] = None
         return d
 
     @property

@@ -24,6 +24,8 @@ from multiprocessing.connection import wait
 class SerialPool:
     """Runs work units in this process, in order."""
 
+    workers = 1
+
     def map(self, fn, iterable):
         return [fn(x) for x in iterable]
 
@@ -101,6 +103,11 @@ class ProcessPool:
             p.start()
             child.close()
             self._workers.append((p, parent))
+
+    @property
+    def workers(self) -> int:
+        """Worker processes (what a row may spread its pieces over)."""
+        return len(self._workers)
 
     def imap_unordered(self, fn, iterable):
         todo = list(iterable)[::-1]
@@ -190,6 +197,40 @@ class _Tagged:
     def __call__(self, item):
         i, x = item
         return i, self.fn(x)
+
+
+class LazyPool:
+    """A `ProcessPool` of `workers` processes made on first use (for a row that may
+    spread its pieces over the workers, e.g. AMS replicas; most rows never use it)."""
+
+    def __init__(self, workers: int):
+        self.workers = max(1, int(workers))
+        self._pool = None
+
+    def _get(self):
+        if self._pool is None:
+            self._pool = ProcessPool(self.workers)
+        return self._pool
+
+    def map(self, fn, iterable):
+        return self._get().map(fn, iterable)
+
+    def imap_unordered(self, fn, iterable):
+        return self._get().imap_unordered(fn, iterable)
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.close()
+
+    def join(self):
+        if self._pool is not None:
+            self._pool.join()
+            self._pool = None
+
+    def terminate(self):
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool = None
 
 
 def default_workers() -> int:

@@ -27,7 +27,7 @@ from ..store import ResultsWriter, has_partial, journal_path, open_results_file,
 from ..store import Journal
 from ..store.layout import (STATUS_ERROR, STATUS_OK, check_output_path, disk_error, fill_value, merge_column_dtype,
                              not_ours)
-from .executors import make_pool
+from .executors import LazyPool, default_workers, make_pool
 from .progress import Progress, unit_costs
 from .shard import assignment_sha256, shard_rows
 from .tasks import WorkUnit, work_units
@@ -313,6 +313,7 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
         warn_stream.write(f"resuming {writer.journal_dir}: {writer.n_resumed} of {n_target} (method, row) "
                           "results already committed\n")
     own_pool = pool is None
+    row_pool = None
     guard = _SignalGuard(handle_signals)
     committed = writer.n_resumed
     try:
@@ -323,6 +324,11 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
         control = rowstate.RowControl(writer.journal_dir, config.sha256, quiet=quiet)
         if own_pool:
             pool = make_pool(workers if len(units) > 1 else 1)
+            n_workers = default_workers() if workers is None else workers
+            if len(units) == 1 and n_workers > 1:
+                # one work unit runs here; its row may spread its pieces (AMS replicas)
+                # over the workers (made only if it does)
+                row_pool = control.pool = LazyPool(n_workers)
         with guard:
             guard.check()
             if units:
@@ -366,4 +372,6 @@ def run_sweep(config, out_path, *, pool=None, workers: int | None = None, overwr
         if own_pool and pool is not None:
             pool.close()
             pool.join()
+        if row_pool is not None:
+            row_pool.terminate()
     return path

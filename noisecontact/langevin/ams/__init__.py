@@ -52,13 +52,14 @@ Replicas are added until the relative standard error reaches the target (at leas
 `min_replicas`, for a stable error estimate).
 
 Modules: options (the `ams:` section), params (score, levels z_A / z_1 and the kernels'
-typed parameters), kernels (numba flux run and AMS run), levels (the level step),
+typed parameters), kernels (numba: replicas - flux run and AMS run - stepped in lanes), levels (the level step),
 driver (one grid row: replicas until the target), statistics (pooled ln T, jackknife,
 ideal floor), cost (a-priori steps for `auto` and --dry-run).  The method adapter is
 `methods/ams.py`.
 """
 from .cost import STEPS_PER_CPU_S, expected_cpu_s, expected_steps
-from .driver import AMS_ID, AMSRow, ln_inv_p_estimate, prepare_ams_row, replica_size, run_ams_row, run_replica
+from .driver import (AMS_ID, AMSRow, ln_inv_p_estimate, prepare_ams_row, replica_size, replica_stream,
+                     run_ams_row, run_replica, run_replicas)
 from .levels import select_level
 from .options import AMSOptions, parse_ams
 from .params import AMSParams, build_params, choose_score, score_levels
@@ -66,5 +67,6 @@ from .statistics import ideal_se, jackknife_se, pooled_log_p, pooled_log_T, repo
 
 __all__ = ["AMS_ID", "AMSOptions", "AMSParams", "AMSRow", "STEPS_PER_CPU_S", "build_params", "choose_score",
            "expected_cpu_s", "expected_steps", "ideal_se", "jackknife_se", "ln_inv_p_estimate", "parse_ams", "pooled_log_T",
-           "pooled_log_p", "prepare_ams_row", "replica_size", "reported_se", "run_ams_row", "run_replica",
+           "pooled_log_p", "prepare_ams_row", "replica_size", "replica_stream", "reported_se", "run_ams_row",
+           "run_replica", "run_replicas",
            "score_levels", "select_level"]

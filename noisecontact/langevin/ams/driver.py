@@ -16,17 +16,21 @@ from scipy import stats
 from ... import rowstate, streams
 from .. import rng
 from ..models import LangevinProblem, build_problem, choose_dt
-from .kernels import FLUX_STATE, ams_run, flux_chunk
+from ..steppers.lanes import UNBOUNDED
+from .kernels import DONE, NO_ENTRY, OVERFLOW, new_lanes, run_lanes
 from .options import AMSOptions
 from .params import AMSParams, build_params, choose_score, score_levels
 from .statistics import jackknife_se, pooled_log_p, pooled_log_T, reported_se
 
 AMS_ID = streams.AMS
-#: single-walker steps per second of the flux run (sizes its kernel calls to ~0.2 s;
-#: the speed `cost.STEPS_PER_CPU_S` of the AMS cost model)
-FLUX_STEPS_PER_S = 1.1e7
+#: lane-steps per second of the lane kernel (sizes its kernel calls to ~0.2 s)
+FLUX_STEPS_PER_S = 5e7
 #: initial record-buffer length per particle (grown x4, same stream, when it fills up)
 RECORDS_PER_PARTICLE = 1024
+#: replicas stepped together by one kernel (lanes)
+LANES = 16
+#: AMS level iterations per replica before it stops (code 3)
+MAX_ITER = 10**8
 
 
 @dataclass(frozen=True)
@@ -56,64 +60,149 @@ def prepare_ams_row(setup, lopts, aopts: AMSOptions, s: float, K: float) -> AMSR
     return AMSRow(problem, dt, zA, z1, params, step)
 
 
-def run_replica(row: AMSRow, aopts, max_steps: float, ss, N: int, nc: int, between=None,
-                budget: int = 1 << 62) -> dict | None:
-    """One replica of N particles and nc flux cycles: flux run + AMS run, on the stream of
-    SeedSequence `ss`.  Returns a dict of raw counts (steps units).
+def replica_stream(seed: int, row_index: int, r: int) -> np.random.SeedSequence:
+    """The stream of replica r of grid row `row_index` (module docstring)."""
+    return np.random.SeedSequence([AMS_ID, int(row_index), int(r), int(seed)])
 
-    The flux run goes in kernel calls of at most `budget` steps (`flux_chunk`: the same
-    chain as one call); after each, `between()` may raise (a stop) or return True (the
-    row's wall-clock limit), which abandons the replica: None is returned."""
-    fam, step, prm, q0, zA, z1 = row.fam, row.step, row.params, row.problem.q0, row.zA, row.z1
-    cap = RECORDS_PER_PARTICLE
-    while True:
-        st = rng.seed_lanes(ss, 1)
-        ent_q = np.empty(nc)
-        ent_v = np.empty(nc)
-        fo = np.zeros(8)
-        fs = np.zeros(FLUX_STATE)
-        while not flux_chunk(fam, step, prm, q0, zA, z1, nc, max_steps, st, ent_q, ent_v, fo, fs, budget):
-            if between is not None and between():
-                return None
-        n_ent = int(fo[6])
-        if n_ent == 0:
-            raise RuntimeError("ams: flux run found no interface entry within the step budget")
-        rq = np.empty((N, cap))
-        rv = np.empty((N, cap))
-        rs = np.empty((N, cap))
-        ra = np.empty((N, cap), dtype=np.int64)
-        nrec = np.zeros(N, dtype=np.int64)
-        mx = np.zeros(N)
-        ao = np.zeros(6)
-        ams_run(fam, step, prm, q0, zA, N, aopts.kill, ent_q, ent_v, n_ent,
-                max(max_steps - fo[5], 1.0), 10**8, st, rq, rv, rs, ra, nrec, mx, ao)
-        if int(ao[5]) == 1:  # record buffer full: rerun the same replica (same stream)
-            cap *= 4
-            if cap > 1 << 22:
-                raise RuntimeError("ams: record buffer beyond 4M states per particle")
-            continue
-        break
+
+def _result(fo, ao, N: int, nc: int) -> dict:
+    """A replica's raw counts (steps units) from its rows of the kernels' fo and ao."""
+    n_ent = int(fo[6])
     log_p = ao[0] + (math.log(ao[1] / N) if ao[1] > 0 else -math.inf)
     return dict(n_fail=fo[0], fail_steps=fo[1], n_succ=fo[2], succ_steps=fo[7], t0_steps=fo[3],
                 n_t0=fo[4], flux_steps=fo[5], n_entries=n_ent, log_p=log_p, levels=ao[2],
                 ams_steps=ao[3], react_steps=ao[4], code=int(ao[5]), truncated=n_ent < nc)
 
 
+def run_replicas(row: AMSRow, aopts, max_steps, seqs, N: int, nc: int, between=None,
+                 budget: int = UNBOUNDED, lanes: int = LANES) -> list:
+    """Replicas of N particles and nc flux cycles (a flux run + an AMS run each), replica
+    i on the stream of SeedSequence seqs[i] with the step budget max_steps[i] (or one
+    number for all), stepped `lanes` at a time (`kernels.run_lanes`).  Returns one dict
+    of raw counts (steps units) per replica, the numbers a replica run alone gets.
+
+    The lanes go in kernel calls of at most `budget` lane-steps; after each,
+    `between(done)` (done: the list so far, None where unfinished) may raise (a stop) or
+    return True (the row's wall-clock limit): the unfinished replicas are then None.
+    A replica whose flux run found no Sigma entry is {"no_entry": True}."""
+    R = len(seqs)
+    lims = np.broadcast_to(np.asarray(max_steps, dtype=float), (R,)).copy()
+    if R == 0:
+        return []
+    seeds = np.ascontiguousarray(np.concatenate([rng.seed_lanes(ss, 1) for ss in seqs], axis=1))
+    out: list = [None] * R
+    todo = np.arange(R)
+    cap = RECORDS_PER_PARTICLE
+    while todo.size:
+        fo = np.zeros((todo.size, 8))
+        ao = np.zeros((todo.size, 6))
+        ost = np.zeros(todo.size, dtype=np.int64)
+        L = min(int(lanes), todo.size)
+        state = new_lanes(L, L, N, nc, cap)
+        sd = np.ascontiguousarray(seeds[:, todo])
+        lm = lims[todo].copy()
+        while True:
+            run_lanes(row.fam, row.step, row.params, row.problem.q0, row.zA, row.z1, N, aopts.kill, MAX_ITER,
+                      sd, lm, state, fo, ao, ost, budget)
+            finished = state["ctl"][2] == 0
+            for j in np.flatnonzero((ost == DONE) | (ost == NO_ENTRY)):
+                if out[todo[j]] is None:
+                    out[todo[j]] = {"no_entry": True} if ost[j] == NO_ENTRY else _result(fo[j], ao[j], N, nc)
+            if finished:
+                break
+            if between is not None and between(out):
+                return out
+        # record buffer full: rerun those replicas (same streams, same chains) with a larger one
+        todo = todo[ost == OVERFLOW]
+        if todo.size:
+            cap *= 4
+            if cap > 1 << 22:
+                raise RuntimeError("ams: record buffer beyond 4M states per particle")
+    return out
+
+
+def run_replica(row: AMSRow, aopts, max_steps: float, ss, N: int, nc: int, between=None,
+                budget: int = UNBOUNDED) -> dict | None:
+    """One replica of N particles and nc flux cycles: flux run + AMS run, on the stream of
+    SeedSequence `ss` (`run_replicas` on one lane).  Returns a dict of raw counts (steps
+    units), or None if `between()` (called after each bounded kernel call) returned True."""
+    rep = run_replicas(row, aopts, max_steps, [ss], N, nc, budget=budget, lanes=1,
+                       between=None if between is None else (lambda done: between()))[0]
+    if rep is not None and rep.get("no_entry"):
+        raise RuntimeError("ams: flux run found no interface entry within the step budget")
+    return rep
+
+
+#: the lane kernel's one-replica entry point; a replaced `run_replica` (e.g. a test's law
+#: of replicas) is honoured by `run_ams_row`, which then takes its replicas one at a time
+_RUN_REPLICA = run_replica
+
+
 def run_ams_row(setup, lopts, aopts: AMSOptions, seed: int, row_index: int, s: float, K: float,
-                control=None) -> dict:
+                control=None, pool=None) -> dict:
     """Everything `method: ams` reports for one grid row (SI units).
 
-    Between replicas (and between the bounded kernel calls of a flux run) the row's
-    `RowControl` (`control`, default `rowstate.current()`) may checkpoint it (the
-    finished replicas: replica r always draws from its own stream, so a resumed row
-    redoes only the replica in flight and ends bit-identical), print progress or stop
-    it; `max_wall_s` abandons the replica in flight (stop_reason = max_wall_s)."""
+    The replicas of a stage run together in lanes (`run_replicas`), in bounded kernel
+    calls; with a process pool (`pool`: any object with `.map`, optionally
+    `.imap_unordered` and `.workers`; default the row control's `pool`, which the sweep
+    sets when it runs a single work unit) they are spread over its workers.  Either
+    way replica r draws from its own stream and the replicas are taken in index order
+    with the step budget each would have had in a serial run, so the numbers depend on
+    (seed, row, options) only.  Between kernel calls (or pool tasks) the row's
+    `RowControl` (default `rowstate.current()`) may checkpoint it (the replicas finished
+    in index order: a resumed row redoes only the others and ends bit-identical), print
+    progress or stop it; `max_wall_s` abandons the replicas in flight (stop_reason =
+    max_wall_s)."""
     ctrl = control if control is not None else rowstate.current()
     with ctrl.row("ams", row_index) as rc:
-        return _run_ams_row(rc, setup, lopts, aopts, seed, row_index, s, K)
+        pool = pool if pool is not None else getattr(ctrl, "pool", None)
+        return _run_ams_row(rc, setup, lopts, aopts, seed, row_index, s, K, pool)
 
 
-def _run_ams_row(rc, setup, lopts, aopts, seed, row_index, s, K) -> dict:
+def _fits(rep: dict, B: float) -> bool:
+    """Whether a replica run with a larger step budget is the one it would have been
+    with budget B: its flux run ended within B steps and its AMS run within the rest."""
+    if rep.get("no_entry") or rep["truncated"] or rep["flux_steps"] > B:
+        return False
+    return rep["ams_steps"] < max(B - rep["flux_steps"], 1.0)
+
+
+def _pool_workers(pool) -> int:
+    if pool is None:
+        return 1
+    return max(1, int(getattr(pool, "workers", 1)))
+
+
+class _Tagged:
+    """fn(x) with its task index (a picklable wrapper for `imap_unordered`)."""
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def __call__(self, item):
+        i, x = item
+        return i, self.fn(x)
+
+
+def _pool_results(pool, tasks):
+    """(task, result) pairs as the pool finishes them (in task order with `.map` only)."""
+    unordered = getattr(pool, "imap_unordered", None)
+    if unordered is None:
+        yield from zip(tasks, pool.map(_replicas_task, tasks))
+        return
+    for i, part in unordered(_Tagged(_replicas_task), list(enumerate(tasks))):
+        yield tasks[i], part
+
+
+def _replicas_task(args):
+    """Pool side: replicas `rs` of one row, in lanes (pure: the same numbers anywhere)."""
+    setup, lopts, aopts, seed, row_index, s, K, first, count, B, N, nc = args
+    row = prepare_ams_row(setup, lopts, aopts, s, K)
+    return run_replicas(row, aopts, B, [replica_stream(seed, row_index, r) for r in range(first, first + count)],
+                        N, nc)
+
+
+def _run_ams_row(rc, setup, lopts, aopts, seed, row_index, s, K, pool=None) -> dict:
     rs = prepare_ams_row(setup, lopts, aopts, s, K)
     target = aopts.target_rel_error if aopts.target_rel_error is not None else lopts.target_rel_error
     budget = aopts.max_steps if aopts.max_steps is not None else lopts.max_steps
@@ -130,29 +219,89 @@ def _run_ams_row(rc, setup, lopts, aopts, seed, row_index, s, K) -> dict:
     if saved is not None:
         reps = json.loads(saved["reps"])
         steps, goal, stages, stop = float(saved["steps"]), int(saved["goal"]), int(saved["stages"]), saved["stop"]
-    # the row at the last replica boundary (what a checkpoint holds)
-    snap = dict(reps=json.dumps(reps), steps=steps, goal=goal, stages=stages, stop=stop)
     chunk = rc.chunk_budget(FLUX_STEPS_PER_S)
+    workers = _pool_workers(pool)
 
-    def between():
-        rc.between(lambda: snap, lambda: (f"{len(reps)} replicas of {goal}, "
-                                          f"{steps:.3g} steps, target rel. error {target:g}"))
+    def take(reps, steps, block, first, B, rerun):
+        """Append the block's replicas (first, first + 1, ...) in index order, as a serial
+        run would: replica r with budget max(budget - steps so far, 1e3), rerun alone
+        with that budget if it would have been cut (`rerun`; None: stop there).
+        Returns (reps, steps, stop, replicas taken)."""
+        reps = list(reps)
+        stop = ""
+        n = 0
+        for j, rep in enumerate(block):
+            if rep is None:
+                break
+            Br = max(budget - steps, 1e3)
+            if Br < B and not _fits(rep, Br):
+                if rerun is None:
+                    break
+                rep = run_replica(rs, aopts, Br, replica_stream(seed, row_index, first + j), N=N, nc=nc)
+            if rep.get("no_entry"):
+                if rerun is None:
+                    break
+                raise RuntimeError("ams: flux run found no interface entry within the step budget")
+            reps.append(rep)
+            n += 1
+            steps += rep["flux_steps"] + rep["ams_steps"]
+            if rep["code"] == 2 or rep["truncated"] or steps >= budget:
+                stop = "max_steps"
+                break
+        return reps, steps, stop, n
+
+    def snapshot_of(reps, steps, stop):
+        return dict(reps=json.dumps(reps), steps=steps, goal=goal, stages=stages, stop=stop)
+
+    # the row at the last replica boundary (what a checkpoint holds)
+    snap = snapshot_of(reps, steps, stop)
+    live = {}  # the block in flight (finished replicas not yet taken)
+
+    def current():
+        if live:
+            r2, s2, st2, _n = take(reps, steps, live["done"], live["first"], live["B"], None)
+            return snapshot_of(r2, s2, stop or st2)
+        return snap
+
+    def between(done=None):
+        if done is not None:
+            live["done"] = done
+        rc.between(current, lambda: (f"{len(reps)} replicas of {goal}, "
+                                     f"{steps:.3g} steps, target rel. error {target:g}"))
         return rc.elapsed >= lopts.max_wall_s
 
     while not stop:
         while len(reps) < goal and not stop:
-            ss = np.random.SeedSequence([AMS_ID, int(row_index), len(reps), int(seed)])
-            rep = run_replica(rs, aopts, max(budget - steps, 1e3), ss, N=N, nc=nc, between=between, budget=chunk)
-            if rep is None:
+            first, count = len(reps), goal - len(reps)
+            B = max(budget - steps, 1e3)
+            live.update(first=first, B=B, done=[None] * count)
+            if workers > 1 and count > 1:
+                # the stage's replicas over the pool: one task per worker and lane block
+                per = max(1, math.ceil(count / (workers * max(1, math.ceil(count / (workers * LANES))))))
+                tasks = [(setup, lopts, aopts, seed, row_index, s, K, f, min(per, first + count - f), B, N, nc)
+                         for f in range(first, first + count, per)]
+                done = [None] * count
+                abandoned = False
+                for t, part in _pool_results(pool, tasks):
+                    done[t[7] - first:t[7] - first + len(part)] = part
+                    abandoned = between(done) or abandoned  # a stop raises; the rest drains
+            elif run_replica is not _RUN_REPLICA:  # a replaced run_replica (an emulator): one at a time
+                abandoned = False
+                done = []
+                for r in range(first, goal):
+                    done.append(run_replica(rs, aopts, B, replica_stream(seed, row_index, r), N=N, nc=nc))
+                    if between(done + [None] * (goal - r - 1)):
+                        break
+                done += [None] * (count - len(done))
+            else:
+                abandoned = False
+                done = run_replicas(rs, aopts, B, [replica_stream(seed, row_index, r) for r in range(first, goal)],
+                                    N, nc, between=between, budget=chunk)
+            live.clear()
+            reps, steps, stop, n = take(reps, steps, done, first, B, True)
+            if not stop and (n < count or abandoned or rc.elapsed >= lopts.max_wall_s):
                 stop = "max_wall_s"
-                break
-            reps.append(rep)
-            steps += rep["flux_steps"] + rep["ams_steps"]
-            if rep["code"] == 2 or rep["truncated"] or steps >= budget:
-                stop = "max_steps"
-            elif rc.elapsed >= lopts.max_wall_s:
-                stop = "max_wall_s"
-            snap = dict(reps=json.dumps(reps), steps=steps, goal=goal, stages=stages, stop=stop)
+            snap = snapshot_of(reps, steps, stop)
             between()
         if stop:
             break
@@ -169,7 +318,7 @@ def _run_ams_row(rc, setup, lopts, aopts, seed, row_index, s, K) -> dict:
         stages += 1
         need = len(reps) * (se / target) ** 2 * 1.1 if math.isfinite(se) else 4 * len(reps)
         goal = int(min(aopts.max_replicas, max(len(reps) + 2, math.ceil(need))))
-        snap = dict(reps=json.dumps(reps), steps=steps, goal=goal, stages=stages, stop=stop)
+        snap = snapshot_of(reps, steps, stop)
     ok = [r for r in reps if r["code"] == 0 and not r["truncated"]]
     if len(ok) >= 2:
         log_T = pooled_log_T(ok, rs.dt)

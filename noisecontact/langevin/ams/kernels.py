@@ -1,12 +1,26 @@
-"""numba kernels of AMS: the flux run (samples interface entries and cycle times) and
-one AMS run (estimates p = P(absorbed before A | Sigma entry)); the method is described
-in `langevin/ams/__init__.py`.
+"""numba kernels of AMS: replicas (a flux run, then an AMS run) stepped many at a time in
+lanes; the method is described in `langevin/ams/__init__.py`.
 
-Kernel interface: one step of a walker of stepper family `fam` (`models.Stepper`: 0
-additive overdamped in q, the engine's `steppers.overdamped` step `step` with its
-Brownian bridge; 1 underdamped BAOAB `steppers.underdamped.step`; 2 the inertial
-contact model `steppers.contact.step`) with parameters `p` (`params.AMSParams`), on lane
-0 of the xoshiro state; returns (q', v', absorbed).
+Lanes (`run_lanes`): each lane runs one replica at a time on its own xoshiro stream (the
+stream of that replica, `driver.replica_stream`), through the same chain as a replica
+run alone: the flux run (one walker restarted at x2 after each absorption, sampling
+Sigma entries and cycle times) and the AMS run (N particles from i.i.d. entries, then
+the level iterations with their branched particles), in the same order and with the
+same random draws.  A lane that finishes its replica takes the next one of the call.
+So a replica's numbers depend on its stream alone - not on the lanes, the other
+replicas, the kernel-call budgets or the worker that ran it - and the lanes only change
+how fast they come out.
+
+Each sweep is one branch-free pass over the lanes (fast ziggurat normal, one step of the
+lane's walker, its score, and a flag for anything that is not a plain step: a slow-path
+normal, a wall or bridge draw, absorption, a Sigma entry (flux run), a new running
+maximum or a return to A (AMS), the step budget); the flagged lanes then take their
+exact step and their event, one at a time (`_event`: the state machine of one replica).
+
+Step interface: one step of a walker of stepper family `fam` (`models.Stepper`: 0
+additive overdamped in q, the engine's `steppers.overdamped` guarded step `step` with its
+Brownian bridge; 1 underdamped BAOAB `steppers.underdamped.step`; 2 the inertial contact
+model `steppers.contact.step`) with parameters `p` (`params.AMSParams`).
 """
 from __future__ import annotations
 
@@ -16,22 +30,48 @@ import numba as nb
 import numpy as np
 
 from ...contact import power_sum
-from ..rng import next_double, normal
+from ..rng import next_double, normal, normal_finish, took_slow_path, ziggurat_fast
 from ..steppers import FASTMATH
 from ..steppers import contact as ct
 from ..steppers import overdamped as od
 from ..steppers import underdamped as ud
 from .levels import select_level
-from .params import SCORE_ENERGY_UNDERDAMPED, SCORE_POSITION, SCORE_PROJECTED
+from .params import SCORE_ENERGY_CONTACT, SCORE_ENERGY_UNDERDAMPED, SCORE_POSITION, SCORE_PROJECTED
 
 QMAX = od.QMAX
+
+#: the AMS kernels compile with IEEE arithmetic (no fast-math): the vectorised sweep, the
+#: scalar event path (`_finish`, `score`) and a scalar reference of the one-replica
+#: algorithm then give the same bits for the same step, so a replica's numbers depend on
+#: its stream only, not on its lane (with reassociation LLVM rounded the loop-invariant
+#: factors of the underdamped step differently in the sweep and in the scalar code)
+EXACT_MATH = False
 
 
 #: the projected score stays below 1 until the walker is actually absorbed
 _ZCAP = 0.999
 
 
-@nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _score(kind, q, v, p, q0, den):
+    """`score` for a literal score code `kind` (the lane sweep's branch-free form)."""
+    sp = (q0 - q) / den
+    if kind == SCORE_PROJECTED:
+        return min((q0 - q - v / max(q, p.qmin)) / den, _ZCAP)
+    if kind == SCORE_POSITION:
+        return sp
+    x = q
+    u = power_sum.u(x, p.c[0], p.c[1], p.c[2], p.c[3], p.c[4])
+    if kind == SCORE_ENERGY_UNDERDAMPED:
+        kin = 0.5 * p.eps * v * v
+    else:  # contact: momentum v = mu(x) x', kinetic energy v^2 / (2 mu)
+        kin = 0.5 * v * v / ct.effective_mass(max(x, p.qmin), p.e, p.eps)
+    e = (u + kin - p.u2) / p.du
+    se = p.zb * min(1.0, max(0.0, e))
+    return sp if q < p.x1 else se
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
 def score(q, v, p, q0, den):
     """Reaction coordinate in [0, 1]: position (q0 - q) / (q0 - b); with an energy score
     (p.score = SCORE_ENERGY_*), on the well side x >= x1 it is z_b min(1, (H - u2) / du),
@@ -39,319 +79,651 @@ def score(q, v, p, q0, den):
     barrier top, so that slow energy diffusion (weak friction) is what the levels track;
     with the projected score (contact, SCORE_PROJECTED) it is the position score of
     x + p / x (p the momentum v), capped at _ZCAP below 1 (only absorption scores 1)."""
-    sp = (q0 - q) / den
     # contact, projected position: in eq. A4's units the momentum p decays at rate x / mu
     # and carries the walker p / x further before friction stops it
     if p.score == SCORE_PROJECTED:
-        return min((q0 - q - v / max(q, p.qmin)) / den, _ZCAP)
-    if p.score == SCORE_POSITION or q < p.x1:
-        return sp
-    x = q
-    u = power_sum.u(x, p.c[0], p.c[1], p.c[2], p.c[3], p.c[4])
+        return _score(SCORE_PROJECTED, q, v, p, q0, den)
+    if p.score == SCORE_POSITION:
+        return _score(SCORE_POSITION, q, v, p, q0, den)
     if p.score == SCORE_ENERGY_UNDERDAMPED:
-        kin = 0.5 * p.eps * v * v
-    else:  # contact: momentum v = mu(x) x', kinetic energy v^2 / (2 mu)
-        kin = 0.5 * v * v / ct.effective_mass(max(x, p.qmin), p.e, p.eps)
-    e = (u + kin - p.u2) / p.du
-    return p.zb * min(1.0, max(0.0, e))
+        return _score(SCORE_ENERGY_UNDERDAMPED, q, v, p, q0, den)
+    return _score(SCORE_ENERGY_CONTACT, q, v, p, q0, den)
 
 
-@nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)
-def one_step(fam, step, q, v, st, p):
-    """Family 0: the engine's guarded overdamped step (`steppers.overdamped.guarded_step`,
-    `step` = 2 * model + scheme; model 0 = x, 1 = y; scheme 0 = Euler, 1 = Heun), which
-    agrees with its fast step to rounding wherever the guard is inactive, then the engine's exact
-    reflection at a wall (Lepingle) and Brownian-bridge absorption, in the same order
-    as the slow path of `steppers.overdamped.run_batch`.  Family 1: BAOAB
-    (`steppers.underdamped.step`), family 2: `steppers.contact.step`, absorbed when x <= b."""
-    z = normal(st, 0)
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _near(q, qn, p):
+    """Whether the overdamped step q -> qn needs a wall-reflection or a bridge draw."""
+    idd = p.beta_over_dt
+    return ((p.qw - q) * (p.qw - qn) * idd < QMAX) | (p.bridge & ((q - p.b) * (qn - p.b) * idd < QMAX))
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _move(fam, step, q, v, z, p):
+    """The deterministic part of a step with the normal z: (q', v', needs a wall or
+    bridge draw).  Family 0: the engine's guarded overdamped step
+    (`steppers.overdamped.guarded_step`, `step` = 2 * model + scheme; model 0 = x,
+    1 = y; scheme 0 = Euler, 1 = Heun), family 1 BAOAB (`steppers.underdamped.step`),
+    family 2 `steppers.contact.step`.  With literal fam and step it is branch-free."""
     c5, c3, c2, c1, cm = p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]
-    b = p.b
     if fam == 0:
-        qw = p.qw
-        idd = p.beta_over_dt
-        sig = p.sig
-        ito, qmin, dt, th = p.ito_beta, p.qmin, p.dt, p.theta
+        ito, qmin, dt, th, sig = p.ito_beta, p.qmin, p.dt, p.theta, p.sig
         if step == 1:
-            qn = od.guarded_step(0, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od._guarded(0, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         elif step == 3:
-            qn = od.guarded_step(1, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od._guarded(1, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         elif step == 0:
-            qn = od.guarded_step(0, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od._guarded(0, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         else:
-            qn = od.guarded_step(1, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
-        if (qw - q) * (qw - qn) * idd < QMAX:
-            u = next_double(st, 0)
-            d = qn - q
-            mm = 0.5 * (q + qn + math.sqrt(d * d - 2.0 * sig * sig * math.log1p(-u)))
-            qn = qn - max(0.0, mm - qw)
-        hit = qn <= b
-        if not hit and p.bridge:
-            qq = (q - b) * (qn - b) * idd
-            if qq < QMAX:
-                hit = next_double(st, 0) < math.exp(-qq)
-        return qn, 0.0, hit
+            qn = od._guarded(1, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+        return qn, 0.0, _near(q, qn, p)
     if fam == 1:
         xn, vn = ud.step(q, v, z, c5, c3, c2, c1, cm, p.qmin, p.hk, p.h2e, p.theta,
-                          p.hh, p.cfr, p.sv, p.qw)
-        return xn, vn, xn <= b
-    # family 2, the inertial contact model: the step of steppers.contact.run_batch
-    xx, pp = ct.step(q, v, z, p.c, p.e, p.eps, p.qmin, p.hh,
-                     p.dt, p.theta, p.beta, p.qw)
-    return xx, pp, xx <= b
+                         p.hh, p.cfr, p.sv, p.qw)
+        return xn, vn, False
+    xx, pp = ct.step(q, v, z, p.c, p.e, p.eps, p.qmin, p.hh, p.dt, p.theta, p.beta, p.qw)
+    return xx, pp, False
 
 
-#: length of the `fs` array of `flux_chunk` (the flux walker between calls)
-FLUX_STATE = 16
-
-
-@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def flux_chunk(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, out, fs, budget):
-    """`flux_run` in bounded calls: at most `budget` steps per call; the walker and the
-    counters live in `fs` (float64, FLUX_STATE; zeros = not started) between calls, so
-    any sequence of calls samples the chain of one `flux_run` call bit for bit.  `out`
-    holds the counts so far after every call.  Returns True once finished."""
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+def _finish(fam, step, q, v, z, st, l, p):
+    """One whole step of lane l's walker with the normal z already drawn: `_move`, then
+    (family 0) the engine's exact reflection at a wall (Lepingle) and Brownian-bridge
+    absorption, in the order of the slow path of `steppers.overdamped.run_batch`;
+    families 1 and 2 are absorbed when x <= b.  Returns (q', v', absorbed)."""
+    qn, vn, near = _move(fam, step, q, v, z, p)
     b = p.b
-    den = q0 - b
-    vth = p.vth
-    if fs[15] == 0.0:
-        q = q0
-        v = vth * normal(st, 0) if fam >= 1 else 0.0
-        in_a = True
-        phase = 0
-        t = 0
-        cyc0 = 0
-        steps = 0
-        n_ent = 0
-        n_fail = 0
-        fail_steps = 0
-        n_succ = 0
-        succ_steps = 0
-        t0_steps = 0
-        n_t0 = 0
-    else:  # counters are integers below 2^53: exact in float64
-        q = fs[0]
-        v = fs[1]
-        in_a = fs[2] != 0.0
-        phase = np.int64(fs[3])
-        t = np.int64(fs[4])
-        cyc0 = np.int64(fs[5])
-        steps = np.int64(fs[6])
-        n_ent = np.int64(fs[7])
-        n_fail = np.int64(fs[8])
-        fail_steps = np.int64(fs[9])
-        n_succ = np.int64(fs[10])
-        succ_steps = np.int64(fs[11])
-        t0_steps = np.int64(fs[12])
-        n_t0 = np.int64(fs[13])
-    k = 0
-    while n_ent < n_cycles and steps < max_steps:
-        if k >= budget:
-            break
-        k += 1
-        q, v, hit = one_step(fam, step, q, v, st, p)
-        steps += 1
-        t += 1
-        if hit:
-            if phase == 1:
-                n_succ += 1
-                succ_steps += t - cyc0
-            q = q0
-            v = vth * normal(st, 0) if fam >= 1 else 0.0
-            in_a = True
-            phase = 0
-            t = 0
-            continue
-        sc = score(q, v, p, q0, den)
-        if sc <= zA:
-            in_a = True
-        elif in_a and sc >= z1:
-            if phase == 0:
-                t0_steps += t
-                n_t0 += 1
-                phase = 1
-            else:
-                n_fail += 1
-                fail_steps += t - cyc0
-            cyc0 = t
-            ent_q[n_ent] = q
-            ent_v[n_ent] = v
-            n_ent += 1
-            in_a = False
-    fs[0] = q
-    fs[1] = v
-    fs[2] = 1.0 if in_a else 0.0
-    fs[3] = phase
-    fs[4] = t
-    fs[5] = cyc0
-    fs[6] = steps
-    fs[7] = n_ent
-    fs[8] = n_fail
-    fs[9] = fail_steps
-    fs[10] = n_succ
-    fs[11] = succ_steps
-    fs[12] = t0_steps
-    fs[13] = n_t0
-    fs[15] = 1.0
-    out[0] = n_fail
-    out[1] = fail_steps
-    out[2] = n_succ
-    out[3] = t0_steps
-    out[4] = n_t0
-    out[5] = steps
-    out[6] = n_ent
-    out[7] = succ_steps
-    return not (n_ent < n_cycles and steps < max_steps)
+    if fam != 0:
+        return qn, vn, qn <= b
+    qw = p.qw
+    idd = p.beta_over_dt
+    sig = p.sig
+    if (qw - q) * (qw - qn) * idd < QMAX:
+        u = next_double(st, l)
+        d = qn - q
+        mm = 0.5 * (q + qn + math.sqrt(d * d - 2.0 * sig * sig * math.log1p(-u)))
+        qn = qn - max(0.0, mm - qw)
+    hit = qn <= b
+    if not hit and p.bridge:
+        qq = (q - b) * (qn - b) * idd
+        if qq < QMAX:
+            hit = next_double(st, l) < math.exp(-qq)
+    return qn, 0.0, hit
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def flux_run(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, out):
-    """Sample Sigma entries.  out: [n_fail, fail_steps, n_success, t0_steps, n_t0, steps,
-    n_entries, success_steps] (floats).  Stops after n_cycles entries or max_steps.
-    One `flux_chunk` call with an unbounded budget."""
-    fs = np.zeros(FLUX_STATE)
-    flux_chunk(fam, step, p, q0, zA, z1, n_cycles, max_steps, st, ent_q, ent_v, out, fs, np.int64(1) << np.int64(62))
-
-
-@nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)
-def simulate(i, fam, step, p, q0, den, zA, st, rq, rv, rs, ra, nrec, mx, max_steps, steps0):
-    """Continue particle i from its last record until A or absorption.
-    Returns (steps used, code): code 0 done, 1 record buffer full, 2 step budget."""
-    cap = rq.shape[1]
-    j = nrec[i] - 1
-    q = rq[i, j]
-    v = rv[i, j]
-    a = ra[i, j]
-    m = rs[i, j]
-    n = 0
-    while True:
-        q, v, hit = one_step(fam, step, q, v, st, p)
-        a += 1
-        n += 1
-        if hit:
-            j += 1
-            if j >= cap:
-                return n, 1
-            rq[i, j] = q
-            rv[i, j] = v
-            rs[i, j] = 1.0
-            ra[i, j] = a
-            nrec[i] = j + 1
-            mx[i] = 1.0
-            return n, 0
-        sc = score(q, v, p, q0, den)
-        if sc > m:
-            if sc >= 1.0:  # rounding at b: absorbed
-                sc = 1.0
-            j += 1
-            if j >= cap:
-                return n, 1
-            m = sc
-            rq[i, j] = q
-            rv[i, j] = v
-            rs[i, j] = sc
-            ra[i, j] = a
-            nrec[i] = j + 1
-            if sc >= 1.0:
-                mx[i] = 1.0
-                return n, 0
-        elif sc <= zA:
-            mx[i] = m
-            return n, 0
-        if steps0 + n >= max_steps:
-            mx[i] = m
-            return n, 2
-
-
-@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def ams_run(fam, step, p, q0, zA, N, k, ent_q, ent_v, n_ent, max_steps, max_iter, st,
-            rq, rv, rs, ra, nrec, mx, out):
-    """One AMS run for p = P(absorbed before A | Sigma entry).
-    out: [log_w, n_absorbed, iterations, steps, mean age of absorbed (steps), code]."""
-    b = p.b
-    den = q0 - b
-    steps = 0
-    code = 0
-    for i in range(N):
-        # i.i.d. starts drawn uniformly from the recorded entries: the setting in which
-        # the estimator is proven unbiased (for the mean of p over the entry law) and the
-        # idealised variance `ideal_se` is a lower bound
-        e = min(int(next_double(st, 0) * n_ent), n_ent - 1)
-        q = ent_q[e]
-        rq[i, 0] = q
-        rv[i, 0] = ent_v[e]
-        rs[i, 0] = score(q, ent_v[e], p, q0, den)
-        ra[i, 0] = 0
-        nrec[i] = 1
-        n, code = simulate(i, fam, step, p, q0, den, zA, st, rq, rv, rs, ra, nrec, mx,
-                            max_steps, steps)
-        steps += n
-        if code != 0:
-            out[3] = steps
-            out[5] = code
-            return
-    log_w = 0.0
-    iters = 0
-    srt = np.empty(N)
-    surv = np.empty(N, dtype=np.int64)
-    while True:
-        Z, ns = select_level(mx, k, srt, surv)
-        if Z >= 1.0:
-            break
-        if ns == 0:  # extinction: every particle at the same level
-            log_w = -np.inf
-            break
-        log_w += math.log1p(-(N - ns) / N)
-        iters += 1
-        for i in range(N):
-            if mx[i] > Z:
-                continue
-            s = surv[min(int(next_double(st, 0) * ns), ns - 1)]
-            j = 0
-            while rs[s, j] <= Z:
-                j += 1
-            for r in range(j + 1):
-                rq[i, r] = rq[s, r]
-                rv[i, r] = rv[s, r]
-                rs[i, r] = rs[s, r]
-                ra[i, r] = ra[s, r]
-            nrec[i] = j + 1
-            if rs[s, j] >= 1.0:
-                mx[i] = 1.0
-                continue
-            n, code = simulate(i, fam, step, p, q0, den, zA, st, rq, rv, rs, ra, nrec, mx,
-                                max_steps, steps)
-            steps += n
-            if code != 0:
-                out[2] = iters
-                out[3] = steps
-                out[5] = code
-                return
-        if iters >= max_iter:
-            code = 3
-            break
-    n_abs = 0
-    age = 0.0
-    for i in range(N):
-        if mx[i] >= 1.0:
-            n_abs += 1
-            age += ra[i, nrec[i] - 1]
-    out[0] = log_w
-    out[1] = n_abs
-    out[2] = iters
-    out[3] = steps
-    out[4] = age / n_abs if n_abs > 0 else 0.0
-    out[5] = code
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+def one_step(fam, step, q, v, st, p):
+    """One step of the walker on lane 0 of `st` (a normal, then `_finish`)."""
+    z = normal(st, 0)
+    return _finish(fam, step, q, v, z, st, 0, p)
 
 
 # ----------------------------------------------------------------------------------
-# one grid row
+# replicas in lanes
+
+#: lane modes (li[L_MODE]): the flux run, the AMS run (a particle being simulated), idle
+FLUX, SIM, IDLE = 0, 1, 2
+#: rows of the per-lane float state `lf`: the walker (q, v) and the three levels the
+#: sweep compares its new score with.  A lane stops (is flagged) when sc > hi or sc <= lo;
+#: otherwise hi becomes hz where sc <= re.  AMS: hi = the particle's running maximum,
+#: lo = z_A, re = -inf; flux run: hi = the largest double below z_1 while the walker has
+#: visited A since its last entry (else inf), lo = -inf, re = z_A; idle: hi = inf,
+#: lo = re = -inf.  lim: the lane's step limit.
+F_Q, F_V, F_HI, F_LO, F_RE, F_LIM = 0, 1, 2, 3, 4, 5
+N_LF = 6
+#: rows of the sweep's results `sw` (the step it took and its score)
+W_Q, W_V, W_SC = 0, 1, 2
+N_SW = 3
+#: rows of the per-lane int state `li`: mode, steps of the phase (flux steps / AMS steps),
+#: time (flux: steps since the cycle's start at x2; AMS: the particle's age), the lane's
+#: slot in the per-replica buffers
+L_MODE, L_CNT, L_TT, L_SLOT = 0, 1, 2, 3
+N_LI = 4
+#: columns of the per-slot int state `si` (the replica a lane runs)
+(S_REP, S_PHASE, S_CYC0, S_NENT, S_NFAIL, S_FAILS, S_NSUCC, S_SUCCS, S_T0S, S_NT0, S_FLUXSTEPS,
+ S_STAGE, S_CUR, S_J, S_ITERS, S_NS) = range(16)
+N_SI = 16
+#: columns of the per-slot float state `sf`: ln of the level weights, the level Z, the
+#: AMS step budget
+S_LOGW, S_Z, S_AMSLIM = 0, 1, 2
+N_SF = 3
+#: replica status (`ost`): not finished, finished, record buffer full (rerun it with a
+#: larger one: same stream, same chain), no Sigma entry within the step budget
+PENDING, DONE, OVERFLOW, NO_ENTRY = 0, 1, 2, 3
+#: ctl: initialised, replicas started, active lanes, swept width
+N_CTL = 4
 
 
-def _family(model: str) -> int:
-    if model in ("overdamped", "contact_overdamped"):
-        return 0
-    if model == "underdamped":
-        return 1
-    if model == "contact":
-        return 2
+def new_lanes(L: int, n_slots: int, N: int, nc: int, cap: int):
+    """The state of a `run_lanes` call sequence on L lanes (zeros = not started)."""
+    return dict(
+        st=np.zeros((4, L), dtype=np.uint64), lf=np.zeros((N_LF, L)), li=np.zeros((N_LI, L), dtype=np.int64),
+        si=np.zeros((n_slots, N_SI), dtype=np.int64), sf=np.zeros((n_slots, N_SF)),
+        ent_q=np.empty((n_slots, nc)), ent_v=np.empty((n_slots, nc)),
+        rq=np.empty((n_slots, N, cap)), rv=np.empty((n_slots, N, cap)), rs=np.empty((n_slots, N, cap)),
+        ra=np.empty((n_slots, N, cap), dtype=np.int64), nrec=np.zeros((n_slots, N), dtype=np.int64),
+        mx=np.zeros((n_slots, N)), surv=np.zeros((n_slots, N), dtype=np.int64),
+        ctl=np.zeros(N_CTL, dtype=np.int64))
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _start_particle(l, s, i, j, zA, lf, li, si, rq, rv, rs, ra):
+    """Lane l continues particle i of its replica from record j (`simulate`'s start)."""
+    lf[F_Q, l] = rq[s, i, j]
+    lf[F_V, l] = rv[s, i, j]
+    lf[F_HI, l] = rs[s, i, j]
+    lf[F_LO, l] = zA
+    lf[F_RE, l] = -np.inf
+    li[L_TT, l] = ra[s, i, j]
+    li[L_MODE, l] = SIM
+    si[s, S_CUR] = i
+    si[s, S_J] = j
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+def _start_replica(l, fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl):
+    """Lane l takes the next replica of the call (its stream: seeds[:, r]), or idles."""
+    r = ctl[1]
+    s = li[L_SLOT, l]
+    if r >= seeds.shape[1]:
+        li[L_MODE, l] = IDLE
+        lf[F_Q, l] = q0
+        lf[F_V, l] = 0.0
+        lf[F_HI, l] = np.inf
+        lf[F_LO, l] = -np.inf
+        lf[F_RE, l] = -np.inf
+        lf[F_LIM, l] = np.inf
+        ctl[2] -= 1
+        return
+    ctl[1] = r + 1
+    for w in range(4):
+        st[w, l] = seeds[w, r]
+    for c in range(N_SI):
+        si[s, c] = 0
+    for c in range(N_SF):
+        sf[s, c] = 0.0
+    si[s, S_REP] = r
+    lf[F_Q, l] = q0
+    lf[F_V, l] = p.vth * normal(st, l) if fam >= 1 else 0.0
+    lf[F_HI, l] = z1m  # the walker starts in A
+    lf[F_LO, l] = -np.inf
+    lf[F_RE, l] = zA
+    lf[F_LIM, l] = lims[r]
+    li[L_MODE, l] = FLUX
+    li[L_CNT, l] = 0
+    li[L_TT, l] = 0
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, raw, sw, lf, li, si, sf,
+           ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl):
+    """A flagged lane (other than a plain AMS record, which `_events` takes): its exact
+    step (the sweep's, or, after a slow-path normal or with a wall / bridge draw, the
+    scalar `_finish`), then whatever that step means for its replica - the lines of the
+    one-replica algorithm (flux run: restart after absorption, Sigma entries, the end of
+    the flux run; AMS: records, the end of a particle, the level step and the branching
+    of the killed particles, the end of the run)."""
+    md = li[L_MODE, l]
+    if md == IDLE:  # keep an idle lane harmless
+        lf[F_Q, l] = q0
+        lf[F_V, l] = 0.0
+        return
+    s = li[L_SLOT, l]
+    r = si[s, S_REP]
+    b = p.b
+    den = q0 - b
+    cap = rq.shape[2]
+    qo = lf[F_Q, l]
+    if took_slow_path(raw[l]) or (fam == 0 and _near(qo, sw[W_Q, l], p)):
+        z = normal_finish(st, l, raw[l])
+        q, v, hit = _finish(fam, step, qo, lf[F_V, l], z, st, l, p)
+        sc_new = 0.0 if hit else score(q, v, p, q0, den)
+    else:  # the sweep's step and score
+        q = sw[W_Q, l]
+        v = sw[W_V, l]
+        hit = q <= b
+        sc_new = sw[W_SC, l]
+    n = li[L_CNT, l] + 1
+    t = li[L_TT, l] + 1
+    if md == FLUX:
+        ina = lf[F_HI, l] < np.inf
+        if hit:
+            if si[s, S_PHASE] == 1:
+                si[s, S_NSUCC] += 1
+                si[s, S_SUCCS] += t - si[s, S_CYC0]
+            q = q0
+            v = p.vth * normal(st, l) if fam >= 1 else 0.0
+            ina = True
+            si[s, S_PHASE] = 0
+            t = 0
+        else:
+            sc = sc_new
+            if sc <= zA:
+                ina = True
+            elif ina and sc >= z1:
+                if si[s, S_PHASE] == 0:
+                    si[s, S_T0S] += t
+                    si[s, S_NT0] += 1
+                    si[s, S_PHASE] = 1
+                else:
+                    si[s, S_NFAIL] += 1
+                    si[s, S_FAILS] += t - si[s, S_CYC0]
+                si[s, S_CYC0] = t
+                e = si[s, S_NENT]
+                ent_q[s, e] = q
+                ent_v[s, e] = v
+                si[s, S_NENT] = e + 1
+                ina = False
+        lf[F_Q, l] = q
+        lf[F_V, l] = v
+        lf[F_HI, l] = z1m if ina else np.inf
+        li[L_CNT, l] = n
+        li[L_TT, l] = t
+        n_ent = si[s, S_NENT]
+        if n_ent < ent_q.shape[1] and n < lf[F_LIM, l]:
+            return
+        # the flux run is over
+        fo[r, 0] = si[s, S_NFAIL]
+        fo[r, 1] = si[s, S_FAILS]
+        fo[r, 2] = si[s, S_NSUCC]
+        fo[r, 3] = si[s, S_T0S]
+        fo[r, 4] = si[s, S_NT0]
+        fo[r, 5] = n
+        fo[r, 6] = n_ent
+        fo[r, 7] = si[s, S_SUCCS]
+        if n_ent == 0:
+            ost[r] = NO_ENTRY
+            _start_replica(l, fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+            return
+        si[s, S_FLUXSTEPS] = n
+        sf[s, S_AMSLIM] = max(lf[F_LIM, l] - n, 1.0)
+        lf[F_LIM, l] = sf[s, S_AMSLIM]
+        li[L_CNT, l] = 0
+        si[s, S_STAGE] = 0
+        i = -1  # the next particle to start is 0
+        code = 0
+    else:
+        # AMS: one step of particle i (`simulate`)
+        i = si[s, S_CUR]
+        j = si[s, S_J]
+        m = lf[F_HI, l]
+        done = False
+        code = 0
+        if hit:
+            j += 1
+            if j >= cap:
+                code = 1
+            else:
+                rq[s, i, j] = q
+                rv[s, i, j] = v
+                rs[s, i, j] = 1.0
+                ra[s, i, j] = t
+                nrec[s, i] = j + 1
+                mx[s, i] = 1.0
+                done = True
+        else:
+            sc = sc_new
+            if sc > m:
+                if sc >= 1.0:  # rounding at b: absorbed
+                    sc = 1.0
+                j += 1
+                if j >= cap:
+                    code = 1
+                else:
+                    m = sc
+                    rq[s, i, j] = q
+                    rv[s, i, j] = v
+                    rs[s, i, j] = sc
+                    ra[s, i, j] = t
+                    nrec[s, i] = j + 1
+                    if sc >= 1.0:
+                        mx[s, i] = 1.0
+                        done = True
+            elif sc <= zA:
+                mx[s, i] = m
+                done = True
+            if code == 0 and not done and n >= lf[F_LIM, l]:
+                mx[s, i] = m
+                code = 2
+        li[L_CNT, l] = n
+        if code == 0 and not done:  # the particle goes on
+            lf[F_Q, l] = q
+            lf[F_V, l] = v
+            lf[F_HI, l] = m
+            li[L_TT, l] = t
+            si[s, S_J] = j
+            return
+    # the replica's next particle, level or end (the loops of `ams_run`)
+    n_ent = si[s, S_NENT]
+    steps = li[L_CNT, l]
+    Z = sf[s, S_Z]
+    while code == 0:
+        if si[s, S_STAGE] == 0:  # the N starting particles
+            i += 1
+            if i < N:
+                e = min(int(next_double(st, l) * n_ent), n_ent - 1)
+                qe = ent_q[s, e]
+                rq[s, i, 0] = qe
+                rv[s, i, 0] = ent_v[s, e]
+                rs[s, i, 0] = score(qe, ent_v[s, e], p, q0, den)
+                ra[s, i, 0] = 0
+                nrec[s, i] = 1
+                _start_particle(l, s, i, 0, zA, lf, li, si, rq, rv, rs, ra)
+                return
+            si[s, S_STAGE] = 1
+            i = N  # a level step next
+        if i >= N:  # a level step
+            if si[s, S_ITERS] >= max_iter and si[s, S_STAGE] == 2:
+                code = 3
+                break
+            si[s, S_STAGE] = 2
+            Z, ns = select_level(mx[s], k, srt, surv[s])
+            if Z >= 1.0:
+                break
+            if ns == 0:  # extinction: every particle at the same level
+                sf[s, S_LOGW] = -np.inf
+                break
+            sf[s, S_LOGW] += math.log1p(-(N - ns) / N)
+            si[s, S_ITERS] += 1
+            si[s, S_NS] = ns
+            sf[s, S_Z] = Z
+            i = -1
+        ns = si[s, S_NS]
+        i += 1
+        while i < N:  # the killed particles of this level, in index order
+            if mx[s, i] > Z:
+                i += 1
+                continue
+            sv = surv[s, min(int(next_double(st, l) * ns), ns - 1)]
+            j = 0
+            while rs[s, sv, j] <= Z:
+                j += 1
+            for c in range(j + 1):
+                rq[s, i, c] = rq[s, sv, c]
+                rv[s, i, c] = rv[s, sv, c]
+                rs[s, i, c] = rs[s, sv, c]
+                ra[s, i, c] = ra[s, sv, c]
+            nrec[s, i] = j + 1
+            if rs[s, sv, j] >= 1.0:
+                mx[s, i] = 1.0
+                i += 1
+                continue
+            _start_particle(l, s, i, j, zA, lf, li, si, rq, rv, rs, ra)
+            return
+        # i == N: this level is done; the next one (or the iteration limit)
+    # the AMS run is over
+    ao[r, 2] = si[s, S_ITERS]
+    ao[r, 3] = steps
+    ao[r, 5] = code
+    if code == 0 or code == 3:
+        n_abs = 0
+        age = 0.0
+        for ii in range(N):
+            if mx[s, ii] >= 1.0:
+                n_abs += 1
+                age += ra[s, ii, nrec[s, ii] - 1]
+        ao[r, 0] = sf[s, S_LOGW]
+        ao[r, 1] = n_abs
+        ao[r, 4] = age / n_abs if n_abs > 0 else 0.0
+    ost[r] = OVERFLOW if code == 1 else DONE
+    _start_replica(l, fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _sweep(fam, step, kind, p, q0, den, z1m, st, raw, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt, Le):
+    """One vectorised sweep over lanes [0, Le): normal, step, score, flag.  A lane that is
+    not flagged took a plain step (no event: the step is committed here); a flagged lane
+    keeps its old walker for the event pass.  Literal fam, step and kind: the lane loop
+    has no branch (selects only).  The per-lane arrays are rows of the kernel's own
+    (local) lane arrays, so that LLVM sees distinct allocations and vectorises."""
+    nflag = 0
+    b = p.b
+    for l in range(Le):
+        r, z, slow = ziggurat_fast(st, l)
+        raw[l] = r
+        q = fq[l]
+        v = fv[l]
+        qn, vn, near = _move(fam, step, q, v, z, p)
+        sc = _score(kind, qn, vn, p, q0, den)
+        hi = fhi[l]
+        c = cnt[l] + 1
+        fl = slow | near | (qn <= b) | (sc > hi) | (sc <= flo[l]) | (c >= flim[l])
+        flag[l] = fl
+        nflag += fl
+        wq[l] = qn
+        wv[l] = vn
+        ws[l] = sc
+        fq[l] = q if fl else qn
+        if fam != 0:  # (overdamped: v stays 0; this select of a constant kept LLVM from vectorising)
+            fv[l] = v if fl else vn
+        fhi[l] = z1m if (sc <= fre[l]) & (not fl) else hi
+        cnt[l] = c - fl
+        tt[l] += 1 - fl
+    return nflag
+
+
+@nb.njit(cache=True)
+def _compact(st, lf, li, Le):
+    """Move the live lanes (not IDLE) among the first Le to the front (each with its
+    generator, walker and slot); returns the new swept width max(live, 8)."""
+    j = 0
+    for l in range(Le):
+        if li[L_MODE, l] != IDLE:
+            if j != l:
+                for w in range(4):
+                    st[w, j], st[w, l] = st[w, l], st[w, j]
+                for w in range(N_LF):
+                    lf[w, j], lf[w, l] = lf[w, l], lf[w, j]
+                for w in range(N_LI):
+                    li[w, j], li[w, l] = li[w, l], li[w, j]
+            j += 1
+    return max(j, min(8, Le))
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+def _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl):
+    """First call of a call sequence: every lane takes a replica (or idles)."""
+    if ctl[0] == 0:
+        L = st.shape[1]
+        ctl[0] = 1
+        ctl[1] = 0
+        ctl[2] = L
+        ctl[3] = L
+        for l in range(L):
+            li[L_SLOT, l] = l
+            _start_replica(l, fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
+    """The common event of a flagged lane, taken without a call: a plain step (no
+    slow-path normal, no wall / bridge draw) to a new running maximum of an AMS particle
+    below 1, within its step limit and record buffer - a record, appended to the
+    particle's records.  Returns whether it was that (else `_event` takes the lane)."""
+    if li[L_MODE, l] != SIM:
+        return False
+    q = sw[W_Q, l]
+    sc = sw[W_SC, l]
+    c = li[L_CNT, l] + 1
+    s = li[L_SLOT, l]
+    j = si[s, S_J] + 1
+    if not (sc > lf[F_HI, l] and sc < 1.0 and q > p.b and c < lf[F_LIM, l] and j < rq.shape[2]):
+        return False
+    if took_slow_path(raw[l]) or (fam == 0 and _near(lf[F_Q, l], q, p)):
+        return False
+    i = si[s, S_CUR]
+    t = li[L_TT, l] + 1
+    v = sw[W_V, l]
+    rq[s, i, j] = q
+    rv[s, i, j] = v
+    rs[s, i, j] = sc
+    ra[s, i, j] = t
+    nrec[s, i] = j + 1
+    si[s, S_J] = j
+    lf[F_Q, l] = q
+    lf[F_V, l] = v
+    lf[F_HI, l] = sc
+    li[L_CNT, l] = c
+    li[L_TT, l] = t
+    return True
+
+
+# The lane loop of each stepper family, a kernel of its own (a row compiles, or loads
+# from the cache, only its family's sweeps): sweeps, each followed by the events of its
+# flagged lanes in lane order (a record inline, anything else by `_event`), until every
+# replica is done or `budget` lane-steps are spent.  The branch to the sweep of the row's
+# (step, score) is taken once per sweep, outside the lane loop.
+
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+def lanes_overdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
+               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, budget):
+    """Family 0 (position score), step = 2 * model + scheme."""
+    fam = 0
+    L = st.shape[1]
+    den = q0 - p.b
+    raw = np.empty(L, dtype=np.uint64)
+    flag = np.zeros(L, dtype=np.uint8)
+    sw = np.zeros((N_SW, L))
+    srt = np.empty(N)
+    lf_s, li_s = lf, li  # the call sequence's lane state; the loop works on local copies
+    lf = lf_s.copy()
+    li = li_s.copy()
+    _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+    Le = ctl[3]
+    steps = 0
+    work = 0
+    kind = p.score
+    while ctl[2] > 0 and work < budget:
+        if step == 1:
+            nflag = _sweep(0, 1, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        elif step == 3:
+            nflag = _sweep(0, 3, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        elif step == 0:
+            nflag = _sweep(0, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        else:
+            nflag = _sweep(0, 2, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        work += Le
+        steps += ctl[2]
+        if nflag == 0:
+            continue
+        for l in range(Le):
+            if flag[l] and not _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
+                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, raw, sw, lf, li, si, sf,
+                       ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
+        if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
+            Le = _compact(st, lf, li, Le)
+    ctl[3] = Le
+    lf_s[:] = lf
+    li_s[:] = li
+    return steps
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+def lanes_underdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
+               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, budget):
+    """Family 1, position or energy score."""
+    fam = 1
+    L = st.shape[1]
+    den = q0 - p.b
+    raw = np.empty(L, dtype=np.uint64)
+    flag = np.zeros(L, dtype=np.uint8)
+    sw = np.zeros((N_SW, L))
+    srt = np.empty(N)
+    lf_s, li_s = lf, li  # the call sequence's lane state; the loop works on local copies
+    lf = lf_s.copy()
+    li = li_s.copy()
+    _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+    Le = ctl[3]
+    steps = 0
+    work = 0
+    kind = p.score
+    while ctl[2] > 0 and work < budget:
+        if kind == SCORE_POSITION:
+            nflag = _sweep(1, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        else:
+            nflag = _sweep(1, 0, SCORE_ENERGY_UNDERDAMPED, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        work += Le
+        steps += ctl[2]
+        if nflag == 0:
+            continue
+        for l in range(Le):
+            if flag[l] and not _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
+                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, raw, sw, lf, li, si, sf,
+                       ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
+        if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
+            Le = _compact(st, lf, li, Le)
+    ctl[3] = Le
+    lf_s[:] = lf
+    li_s[:] = li
+    return steps
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+def lanes_contact(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
+               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, budget):
+    """Family 2, projected, position or energy score."""
+    fam = 2
+    L = st.shape[1]
+    den = q0 - p.b
+    raw = np.empty(L, dtype=np.uint64)
+    flag = np.zeros(L, dtype=np.uint8)
+    sw = np.zeros((N_SW, L))
+    srt = np.empty(N)
+    lf_s, li_s = lf, li  # the call sequence's lane state; the loop works on local copies
+    lf = lf_s.copy()
+    li = li_s.copy()
+    _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+    Le = ctl[3]
+    steps = 0
+    work = 0
+    kind = p.score
+    while ctl[2] > 0 and work < budget:
+        if kind == SCORE_PROJECTED:
+            nflag = _sweep(2, 0, SCORE_PROJECTED, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        elif kind == SCORE_POSITION:
+            nflag = _sweep(2, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        else:
+            nflag = _sweep(2, 0, SCORE_ENERGY_CONTACT, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+        work += Le
+        steps += ctl[2]
+        if nflag == 0:
+            continue
+        for l in range(Le):
+            if flag[l] and not _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
+                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, raw, sw, lf, li, si, sf,
+                       ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
+        if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
+            Le = _compact(st, lf, li, Le)
+    ctl[3] = Le
+    lf_s[:] = lf
+    li_s[:] = li
+    return steps
+
+
+#: the lane kernel of each stepper family (each compiles on first use)
+LANE_KERNELS = (lanes_overdamped, lanes_underdamped, lanes_contact)
+
+
+def run_lanes(fam: int, step: int, p, q0: float, zA: float, z1: float, N: int, k: int, max_iter: int,
+              seeds, lims, state: dict, fo, ao, ost, budget: int) -> int:
+    """Advance the replicas of one call sequence (streams seeds (4, R), step budgets lims
+    (R,)) by at most `budget` lane-steps on the lanes of `state` (`new_lanes`); results
+    go to fo (R, 8) (flux run: n_fail, fail_steps, n_success, t0_steps, n_t0, steps,
+    n_entries, success_steps), ao (R, 6) (AMS run: log_w, n_absorbed, iterations,
+    steps, mean age of the absorbed, code) and ost (R,) (PENDING ... NO_ENTRY).
+    Returns the trajectory-steps of this call; all are done when state["ctl"][2] == 0.
+    Any sequence of budgets gives the same numbers."""
+    S = state
+    z1m = float(np.nextafter(float(z1), -np.inf))  # sc > z1m is sc >= z1
+    return int(LANE_KERNELS[fam](int(step), p, float(q0), float(zA), float(z1), z1m, int(N), int(k),
+                                 int(max_iter), seeds, lims, S["st"], S["lf"], S["li"], S["si"], S["sf"],
+                                 S["ent_q"], S["ent_v"], S["rq"], S["rv"], S["rs"], S["ra"], S["nrec"],
+                                 S["mx"], S["surv"], fo, ao, ost, S["ctl"], np.int64(budget)))

@@ -22,9 +22,15 @@ def select_level(mx, k, srt, surv):
     mx > Z, written in index order to surv[:n_surv]; the killed set is {i: mx[i] <= Z}.
     Z >= 1 means at least k particles were absorbed (the run is over); n_surv == 0 is
     extinction (every particle shares the level: p_hat = 0).  srt (N,) is scratch."""
-    srt[:] = mx
-    srt.sort()
-    Z = srt[k - 1]
+    if k == 1:  # the minimum: one pass instead of a sort (the same Z)
+        Z = mx[0]
+        for i in range(1, mx.shape[0]):
+            if mx[i] < Z:
+                Z = mx[i]
+    else:
+        srt[:] = mx
+        srt.sort()
+        Z = srt[k - 1]
     ns = 0
     for i in range(mx.shape[0]):
         if mx[i] > Z:

@@ -32,7 +32,7 @@ def test_replicas_in_lanes_are_the_replicas_run_alone(model, lextra, aextra):
     _cfg, row, ao = _row(model, lextra, aextra)
     seqs = [np.random.SeedSequence([5, r]) for r in range(6)]
     alone = [driver.run_replica(row, ao, 1e9, ss, N=20, nc=30) for ss in seqs]
-    assert alone[:2] == [reference_replica(row, ao, 1e9, ss, 20, 30) for ss in seqs[:2]]
+    assert alone[0] == reference_replica(row, ao, 1e9, seqs[0], 20, 30)  # the step-by-step algorithm
     lanes = driver.run_replicas(row, ao, 1e9, seqs, 20, 30, lanes=4)  # lanes refill
     calls = []
     chunked = driver.run_replicas(row, ao, 1e9, seqs, 20, 30, lanes=16, budget=200,

@@ -173,7 +173,7 @@ def _pool_workers(pool) -> int:
     return max(1, int(getattr(pool, "workers", 1)))
 
 
-class _Tagged:
+class _IndexedTask:
     """fn(x) with its task index (a picklable wrapper for `imap_unordered`)."""
 
     def __init__(self, fn):
@@ -190,7 +190,7 @@ def _pool_results(pool, tasks):
     if unordered is None:
         yield from zip(tasks, pool.map(_replicas_task, tasks))
         return
-    for i, part in unordered(_Tagged(_replicas_task), list(enumerate(tasks))):
+    for i, part in unordered(_IndexedTask(_replicas_task), list(enumerate(tasks))):
         yield tasks[i], part
 
 

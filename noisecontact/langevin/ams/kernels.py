@@ -108,13 +108,13 @@ def _move(fam, step, q, v, z, p):
     if fam == 0:
         ito, qmin, dt, th, sig = p.ito_beta, p.qmin, p.dt, p.theta, p.sig
         if step == 1:
-            qn = od._guarded(0, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od.guarded_step(0, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         elif step == 3:
-            qn = od._guarded(1, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od.guarded_step(1, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         elif step == 0:
-            qn = od._guarded(0, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od.guarded_step(0, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         else:
-            qn = od._guarded(1, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
+            qn = od.guarded_step(1, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
         return qn, 0.0, _near(q, qn, p)
     if fam == 1:
         xn, vn = ud.step(q, v, z, c5, c3, c2, c1, cm, p.qmin, p.hk, p.h2e, p.theta,
@@ -469,7 +469,7 @@ def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, ra
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _sweep(fam, step, kind, p, q0, den, z1m, st, raw, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt, Le):
+def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt, Le):
     """One vectorised sweep over lanes [0, Le): normal, step, score, flag.  A lane that is
     not flagged took a plain step (no event: the step is committed here); a flagged lane
     keeps its old walker for the event pass.  Literal fam, step and kind: the lane loop
@@ -594,16 +594,16 @@ def lanes_overdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, 
     kind = p.score
     while ctl[2] > 0 and work < budget:
         if step == 1:
-            nflag = _sweep(0, 1, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(0, 1, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         elif step == 3:
-            nflag = _sweep(0, 3, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(0, 3, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         elif step == 0:
-            nflag = _sweep(0, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(0, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         else:
-            nflag = _sweep(0, 2, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(0, 2, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         work += Le
         steps += ctl[2]
@@ -642,10 +642,10 @@ def lanes_underdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st,
     kind = p.score
     while ctl[2] > 0 and work < budget:
         if kind == SCORE_POSITION:
-            nflag = _sweep(1, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(1, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         else:
-            nflag = _sweep(1, 0, SCORE_ENERGY_UNDERDAMPED, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(1, 0, SCORE_ENERGY_UNDERDAMPED, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         work += Le
         steps += ctl[2]
@@ -684,13 +684,13 @@ def lanes_contact(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf,
     kind = p.score
     while ctl[2] > 0 and work < budget:
         if kind == SCORE_PROJECTED:
-            nflag = _sweep(2, 0, SCORE_PROJECTED, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(2, 0, SCORE_PROJECTED, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         elif kind == SCORE_POSITION:
-            nflag = _sweep(2, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(2, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         else:
-            nflag = _sweep(2, 0, SCORE_ENERGY_CONTACT, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(2, 0, SCORE_ENERGY_CONTACT, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         work += Le
         steps += ctl[2]

@@ -11,11 +11,12 @@ So a replica's numbers depend on its stream alone - not on the lanes, the other
 replicas, the kernel-call budgets or the worker that ran it - and the lanes only change
 how fast they come out.
 
-Each sweep is one branch-free pass over the lanes (fast ziggurat normal, one step of the
-lane's walker, its score, and a flag for anything that is not a plain step: a slow-path
-normal, a wall or bridge draw, absorption, a Sigma entry (flux run), a new running
-maximum or a return to A (AMS), the step budget); the flagged lanes then take their
-exact step and their event, one at a time (`_event`: the state machine of one replica).
+Each sweep draws one exact normal per lane (the vectorised ziggurat, then the ~1.5% of
+slow-path draws finished on their lanes), then makes one branch-free pass over the lanes
+(one step of the lane's walker, its score, and a flag for anything that is not a plain
+step: a wall or bridge draw, absorption, a Sigma entry (flux run), a new running maximum
+or a return to A (AMS), the step budget); the flagged lanes then take their event, one
+at a time (a record inline, anything else `_event`: the state machine of one replica).
 
 Step interface: one step of a walker of stepper family `fam` (`models.Stepper`: 0
 additive overdamped in q, the engine's `steppers.overdamped` guarded step `step` with its
@@ -254,11 +255,11 @@ def _start_replica(l, fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
-def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, raw, sw, lf, li, si, sf,
+def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
            ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl):
-    """A flagged lane (other than a plain AMS record, which `_events` takes): its exact
-    step (the sweep's, or, after a slow-path normal or with a wall / bridge draw, the
-    scalar `_finish`), then whatever that step means for its replica - the lines of the
+    """A flagged lane (other than a plain AMS record, which `_record` takes): its exact
+    step (the sweep's, or, with a wall / bridge draw, the scalar `_finish` with the
+    sweep's normal), then whatever that step means for its replica - the lines of the
     one-replica algorithm (flux run: restart after absorption, Sigma entries, the end of
     the flux run; AMS: records, the end of a particle, the level step and the branching
     of the killed particles, the end of the run)."""
@@ -273,9 +274,8 @@ def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, ra
     den = q0 - b
     cap = rq.shape[2]
     qo = lf[F_Q, l]
-    if took_slow_path(raw[l]) or (fam == 0 and _near(qo, sw[W_Q, l], p)):
-        z = normal_finish(st, l, raw[l])
-        q, v, hit = _finish(fam, step, qo, lf[F_V, l], z, st, l, p)
+    if fam == 0 and _near(qo, sw[W_Q, l], p):  # the step with its wall / bridge draws
+        q, v, hit = _finish(fam, step, qo, lf[F_V, l], zz[l], st, l, p)
         sc_new = 0.0 if hit else score(q, v, p, q0, den)
     else:  # the sweep's step and score
         q = sw[W_Q, l]
@@ -469,24 +469,34 @@ def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, ra
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt, Le):
-    """One vectorised sweep over lanes [0, Le): normal, step, score, flag.  A lane that is
+def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt, Le):
+    """One sweep over lanes [0, Le): normals (`wz`), then step, score and flag in one
+    vector loop.  A lane that is
     not flagged took a plain step (no event: the step is committed here); a flagged lane
     keeps its old walker for the event pass.  Literal fam, step and kind: the lane loop
     has no branch (selects only).  The per-lane arrays are rows of the kernel's own
     (local) lane arrays, so that LLVM sees distinct allocations and vectorises."""
+    nslow = 0
+    for l in range(Le):  # the normals (the generators fuse into one vector loop)
+        r, z, slow = ziggurat_fast(st, l)
+        raw[l] = r
+        wz[l] = z
+        nslow += slow
+    if nslow:  # the ~1.5% that fail the rectangle test: finished on their own lane
+        for l in range(Le):
+            if took_slow_path(raw[l]):
+                wz[l] = normal_finish(st, l, raw[l])
     nflag = 0
     b = p.b
     for l in range(Le):
-        r, z, slow = ziggurat_fast(st, l)
-        raw[l] = r
+        z = wz[l]
         q = fq[l]
         v = fv[l]
         qn, vn, near = _move(fam, step, q, v, z, p)
         sc = _score(kind, qn, vn, p, q0, den)
         hi = fhi[l]
         c = cnt[l] + 1
-        fl = slow | near | (qn <= b) | (sc > hi) | (sc <= flo[l]) | (c >= flim[l])
+        fl = near | (qn <= b) | (sc > hi) | (sc <= flo[l]) | (c >= flim[l])
         flag[l] = fl
         nflag += fl
         wq[l] = qn
@@ -534,9 +544,9 @@ def _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl):
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
+def _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
     """The common event of a flagged lane, taken without a call: a plain step (no
-    slow-path normal, no wall / bridge draw) to a new running maximum of an AMS particle
+    wall / bridge draw) to a new running maximum of an AMS particle
     below 1, within its step limit and record buffer - a record, appended to the
     particle's records.  Returns whether it was that (else `_event` takes the lane)."""
     if li[L_MODE, l] != SIM:
@@ -548,7 +558,7 @@ def _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
     j = si[s, S_J] + 1
     if not (sc > lf[F_HI, l] and sc < 1.0 and q > p.b and c < lf[F_LIM, l] and j < rq.shape[2]):
         return False
-    if took_slow_path(raw[l]) or (fam == 0 and _near(lf[F_Q, l], q, p)):
+    if fam == 0 and _near(lf[F_Q, l], q, p):
         return False
     i = si[s, S_CUR]
     t = li[L_TT, l] + 1
@@ -581,6 +591,7 @@ def lanes_overdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, 
     L = st.shape[1]
     den = q0 - p.b
     raw = np.empty(L, dtype=np.uint64)
+    zz = np.empty(L)
     flag = np.zeros(L, dtype=np.uint8)
     sw = np.zeros((N_SW, L))
     srt = np.empty(N)
@@ -594,24 +605,24 @@ def lanes_overdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, 
     kind = p.score
     while ctl[2] > 0 and work < budget:
         if step == 1:
-            nflag = _lane_sweep(0, 1, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(0, 1, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         elif step == 3:
-            nflag = _lane_sweep(0, 3, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(0, 3, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         elif step == 0:
-            nflag = _lane_sweep(0, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(0, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         else:
-            nflag = _lane_sweep(0, 2, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(0, 2, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         work += Le
         steps += ctl[2]
         if nflag == 0:
             continue
         for l in range(Le):
-            if flag[l] and not _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
-                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, raw, sw, lf, li, si, sf,
+            if flag[l] and not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
+                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
                        ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
         if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
             Le = _compact(st, lf, li, Le)
@@ -629,6 +640,7 @@ def lanes_underdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st,
     L = st.shape[1]
     den = q0 - p.b
     raw = np.empty(L, dtype=np.uint64)
+    zz = np.empty(L)
     flag = np.zeros(L, dtype=np.uint8)
     sw = np.zeros((N_SW, L))
     srt = np.empty(N)
@@ -642,18 +654,18 @@ def lanes_underdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st,
     kind = p.score
     while ctl[2] > 0 and work < budget:
         if kind == SCORE_POSITION:
-            nflag = _lane_sweep(1, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(1, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         else:
-            nflag = _lane_sweep(1, 0, SCORE_ENERGY_UNDERDAMPED, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(1, 0, SCORE_ENERGY_UNDERDAMPED, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         work += Le
         steps += ctl[2]
         if nflag == 0:
             continue
         for l in range(Le):
-            if flag[l] and not _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
-                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, raw, sw, lf, li, si, sf,
+            if flag[l] and not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
+                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
                        ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
         if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
             Le = _compact(st, lf, li, Le)
@@ -671,6 +683,7 @@ def lanes_contact(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf,
     L = st.shape[1]
     den = q0 - p.b
     raw = np.empty(L, dtype=np.uint64)
+    zz = np.empty(L)
     flag = np.zeros(L, dtype=np.uint8)
     sw = np.zeros((N_SW, L))
     srt = np.empty(N)
@@ -684,21 +697,21 @@ def lanes_contact(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf,
     kind = p.score
     while ctl[2] > 0 and work < budget:
         if kind == SCORE_PROJECTED:
-            nflag = _lane_sweep(2, 0, SCORE_PROJECTED, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(2, 0, SCORE_PROJECTED, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         elif kind == SCORE_POSITION:
-            nflag = _lane_sweep(2, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(2, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         else:
-            nflag = _lane_sweep(2, 0, SCORE_ENERGY_CONTACT, p, q0, den, z1m, st, raw, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
+            nflag = _lane_sweep(2, 0, SCORE_ENERGY_CONTACT, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
                            lf[3], lf[4], lf[5], li[1], li[2], Le)
         work += Le
         steps += ctl[2]
         if nflag == 0:
             continue
         for l in range(Le):
-            if flag[l] and not _record(l, fam, p, raw, sw, lf, li, si, rq, rv, rs, ra, nrec):
-                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, raw, sw, lf, li, si, sf,
+            if flag[l] and not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
+                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
                        ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
         if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
             Le = _compact(st, lf, li, Le)

@@ -17,7 +17,7 @@ from ... import rowstate, streams
 from .. import rng
 from ..models import LangevinProblem, build_problem, choose_dt
 from ..steppers.lanes import UNBOUNDED
-from .kernels import DONE, NO_ENTRY, OVERFLOW, new_lanes, run_lanes
+from .kernels import DONE, NO_ENTRY, OVERFLOW, new_replica_lanes, run_lanes
 from .options import AMSOptions
 from .params import AMSParams, build_params, choose_score, score_levels
 from .statistics import jackknife_se, pooled_log_p, pooled_log_T, reported_se
@@ -98,7 +98,7 @@ def run_replicas(row: AMSRow, aopts, max_steps, seqs, N: int, nc: int, between=N
         ao = np.zeros((todo.size, 6))
         ost = np.zeros(todo.size, dtype=np.int64)
         L = min(int(lanes), todo.size)
-        state = new_lanes(L, L, N, nc, cap)
+        state = new_replica_lanes(L, L, N, nc, cap)
         sd = np.ascontiguousarray(seeds[:, todo])
         lm = lims[todo].copy()
         while True:

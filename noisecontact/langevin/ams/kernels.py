@@ -194,7 +194,7 @@ PENDING, DONE, OVERFLOW, NO_ENTRY = 0, 1, 2, 3
 N_CTL = 4
 
 
-def new_lanes(L: int, n_slots: int, N: int, nc: int, cap: int):
+def new_replica_lanes(L: int, n_slots: int, N: int, nc: int, cap: int):
     """The state of a `run_lanes` call sequence on L lanes (zeros = not started)."""
     return dict(
         st=np.zeros((4, L), dtype=np.uint64), lf=np.zeros((N_LF, L)), li=np.zeros((N_LI, L), dtype=np.int64),
@@ -728,7 +728,7 @@ LANE_KERNELS = (lanes_overdamped, lanes_underdamped, lanes_contact)
 def run_lanes(fam: int, step: int, p, q0: float, zA: float, z1: float, N: int, k: int, max_iter: int,
               seeds, lims, state: dict, fo, ao, ost, budget: int) -> int:
     """Advance the replicas of one call sequence (streams seeds (4, R), step budgets lims
-    (R,)) by at most `budget` lane-steps on the lanes of `state` (`new_lanes`); results
+    (R,)) by at most `budget` lane-steps on the lanes of `state` (`new_replica_lanes`); results
     go to fo (R, 8) (flux run: n_fail, fail_steps, n_success, t0_steps, n_t0, steps,
     n_entries, success_steps), ao (R, 6) (AMS run: log_w, n_absorbed, iterations,
     steps, mean age of the absorbed, code) and ost (R,) (PENDING ... NO_ENTRY).

@@ -5,7 +5,9 @@ resolution, beside brute-force BAOAB at the same accuracy and the turnover formu
 For each point (P/Pc = 0.5): the solver at resolution 1 (its rate, its `rate_error_estimate`,
 CPU seconds on one core, quasi-stationary eigenvalue included) and a solve at resolution 2
 (2x the cells in every direction: nx, nw on the (x, w) grid below omega_b tau_L = 3; x-cells
-and half the level growth on the energy grid above).  "true error" is |rate / rate_2x - 1|;
+and half the level growth on the energy grid above; both halve the growth where their estimate
+asks for it, the 2x solve within twice the cell budget: `grid` names the finest growth used
+at resolution 1).  "true error" is |rate / rate_2x - 1|;
 "covered" says whether it lies within the resolution-1 estimate.  ln(MM / exact) and
 ln(PGH / exact) are `kramers_turnover` with `turnover.theory` mm and pgh.
 BAOAB (`langevin`, model underdamped, dt auto) is timed by a short run to --baoab-target at
@@ -38,7 +40,8 @@ from noisecontact import parse_config  # noqa: E402
 from noisecontact.langevin import ensemble  # noqa: E402
 from noisecontact.langevin.options import parse_langevin  # noqa: E402
 from noisecontact.rates.turnover import turnover_log_rate  # noqa: E402
-from noisecontact.rates.underdamped_mfpt import grid_sizes, underdamped_log_rates, uses_energy_grid  # noqa: E402
+from noisecontact.rates.underdamped_mfpt import (EGRID_ADAPT_CELLS, grid_sizes, underdamped_log_rates,  # noqa: E402
+                                                 uses_energy_grid)
 
 GEOS = {
     "sphere": "{geometry: sphere, E_star: 1.0e6, W: 0.04, R: 100.0e-6}",
@@ -90,7 +93,8 @@ def measure(geo, r, barrier, s=0.5, ref=True):
     o = underdamped_log_rates(ls, np.array([s]), beta, eps, 0.5)
     cpu = time.process_time() - c0
     rec = dict(geometry=geo, damping_ratio=r, barrier_kT=barrier,
-               grid="energy" if uses_energy_grid(o["damping_ratio"][0]) else "(x, w)",
+               grid=(f"energy, g {o['growth'][0]:g}" if uses_energy_grid(o["damping_ratio"][0]) else "(x, w)"),
+               growth=float(o["growth"][0]) if np.isfinite(o["growth"][0]) else None,
                cells=list(grid_sizes(r)), log_mfpt_tau0=float(o["log_mfpt"][0]), estimate=float(o["rel_error"][0]),
                qs_estimate=float(o["qs_rel_error"][0]), cpu_s=cpu,
                ln_lambda_T=float(o["log_rate_qs"][0] + o["log_mfpt"][0]))
@@ -99,7 +103,8 @@ def measure(geo, r, barrier, s=0.5, ref=True):
         rec[f"ln_{th}_over_exact"] = float(t["log_rate"][0] + o["log_mfpt"][0])
     if ref:
         c0 = time.process_time()
-        o2 = underdamped_log_rates(ls, np.array([s]), beta, eps, 0.5, resolution=2.0, quasi_stationary=False)
+        o2 = underdamped_log_rates(ls, np.array([s]), beta, eps, 0.5, resolution=2.0, quasi_stationary=False,
+                                   max_cells=2 * EGRID_ADAPT_CELLS)
         rec.update(ref_cpu_s=time.process_time() - c0, ref_estimate=float(o2["rel_error"][0]),
                    true_error=abs(math.expm1(float(o["log_mfpt"][0] - o2["log_mfpt"][0]))))
         rec["covered"] = rec["true_error"] <= rec["estimate"]

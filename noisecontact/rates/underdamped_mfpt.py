@@ -114,8 +114,12 @@ resolution): see docs/rates.md for the measured table.
   the estimate's floor rises to the whole Richardson step (`xw_floor`; at r = 3, 40 kT the
   extrapolated value is 1.0e-3 off, the raw 480 x 112 solve 2e-5).
 * omega_b tau_L >= WEAK_FRICTION, energy grid: four solves (nx, g), (nx, 2g), (nx, 4g),
-  (nx/2, g) at nx = EGRID_NX, g = 0.04 up to 10 kT and 0.08 above; docs/rates.md has the
-  measured errors against 2x resolution.
+  (nx/2, g) at nx = EGRID_NX, g = 0.04 up to 10 kT and 0.08 above; where that estimate
+  exceeds EGRID_ADAPT_TOL (its x part alone does not), the growth is halved (two more solves,
+  (nx, g/2) and (nx/2, g/2)) while the next solve stays within EGRID_ADAPT_CELLS cells
+  (x resolution^2): the low-barrier points, whose solves are small
+  (`_energy_grid_adaptive`).  docs/rates.md has the measured errors against 2x resolution
+  and against much finer reference solves.
 """
 from __future__ import annotations
 
@@ -138,6 +142,8 @@ EGRID_NX = 240  # energy grid: x-cells at resolution 1
 EGRID_GROWTH = 0.08  # energy grid: geometric growth of the level spacing away from E_b
 EGRID_GROWTH_LOW = 0.04  # ... at barriers <= EGRID_LOW_BARRIER kT (the growth error dominates there)
 EGRID_LOW_BARRIER = 10.0
+EGRID_ADAPT_TOL = 1e-3  # energy grid: halve the growth while the estimate (not its x part alone) exceeds this ...
+EGRID_ADAPT_CELLS = 700_000  # ... and the next solve has at most this many cells (x resolution^2)
 SLIDE_DEPTH = 30.0  # kT below the barrier top where the grid may stop (deterministic slide beyond)
 X_MARGIN = 22.0  # kT above max(barrier, 0) where the x-domain ends (sphere, cone)
 W_MARGIN = 12.0  # kT of kinetic energy above the barrier energy at the grid's w edge
@@ -955,6 +961,21 @@ def energy_grid_growth(barrier_kT: float) -> float:
     return EGRID_GROWTH_LOW if barrier_kT <= EGRID_LOW_BARRIER else EGRID_GROWTH
 
 
+def _energy_grid_parts(f, e, e2, c, wall: bool) -> tuple[float, float, float]:
+    """(value, growth estimate, x estimate) of `_energy_grid_extrapolation`."""
+    d1, d2 = f - e, e - e2
+    if d1 * d2 > 0 and abs(d1) > 0:
+        p = min(max(math.log2(d2 / d1), 0.5), 3.0)
+        step_g = d1 / (2.0**p - 1.0)
+        est_g = abs(step_g)
+    else:
+        step_g = d1
+        est_g = abs(d1) + abs(d2)
+    q = 1.5 if wall else 2.0
+    step_x = (f - c) / (2.0**q - 1.0)
+    return f + step_g + step_x, est_g, abs(f - c)
+
+
 def _energy_grid_extrapolation(f, e, e2, c, wall: bool) -> tuple[float, float]:
     """(value, estimate) from the energy-grid solves f (nx, g), e (nx, 2g), e2 (nx, 4g) and
     c (nx/2, g) of one log quantity.
@@ -969,21 +990,43 @@ def _energy_grid_extrapolation(f, e, e2, c, wall: bool) -> tuple[float, float]:
     (the growth change doubles from nx = 120 to 480 at 1 kT).  The estimate is the whole
     growth step plus the whole x change |f - c| (1.8-3 times the x step): a bound on what
     the extrapolation leaves when it improves on f, as measured."""
-    d1, d2 = f - e, e - e2
-    if d1 * d2 > 0 and abs(d1) > 0:
-        p = min(max(math.log2(d2 / d1), 0.5), 3.0)
-        step_g = d1 / (2.0**p - 1.0)
-        est_g = abs(step_g)
-    else:
-        step_g = d1
-        est_g = abs(d1) + abs(d2)
-    q = 1.5 if wall else 2.0
-    step_x = (f - c) / (2.0**q - 1.0)
-    return f + step_g + step_x, est_g + abs(f - c)
+    value, est_g, est_x = _energy_grid_parts(f, e, e2, c, wall)
+    return value, est_g + est_x
+
+
+def _energy_grid_adaptive(solve, ex: int, gr: float, wall: bool, keys, tolerance, max_cells: int):
+    """The energy grid's four solves and, where the estimate is above `tolerance` but its x
+    part is not, halvings of the growth while the next solve stays within `max_cells`.
+
+    solve(nx, growth) -> (point, cells).  Returns {key: (value, estimate)} (log quantities)
+    and the growth of the finest solve.  One halving adds the solves (nx, g/2) and
+    (nx/2, g/2); the extrapolation then uses the levels g/2, g, 2g and the x change at g/2
+    (see `_energy_grid_extrapolation`).  Points whose first estimate meets the tolerance,
+    or whose x part alone exceeds it (halving the growth cannot meet it), keep the four
+    solves: their values are unchanged."""
+    g = gr
+    pts = {(ex, gr): solve(ex, gr), (ex, 2 * gr): solve(ex, 2 * gr), (ex, 4 * gr): solve(ex, 4 * gr),
+           (ex // 2, gr): solve(ex // 2, gr)}
+    while True:
+        parts = {k: _energy_grid_parts(*(getattr(pts[n, h][0], k) for n, h in
+                                         ((ex, g), (ex, 2 * g), (ex, 4 * g), (ex // 2, g))), wall) for k in keys}
+        if tolerance is None:
+            break
+        tol = math.log1p(tolerance)
+        need = [k for k, (_v, eg, exs) in parts.items() if math.isfinite(eg + exs) and eg + exs > tol and exs < tol]
+        # the next solve's size: the cell count grows by the same factor as at the last halving
+        n1, n2 = pts[ex, g][1], pts[ex, 2 * g][1]
+        if not need or n1 * n1 / n2 > max_cells:
+            break
+        g = 0.5 * g
+        pts[ex, g] = solve(ex, g)
+        pts[ex // 2, g] = solve(ex // 2, g)
+    return {k: (v, eg + exs) for k, (v, eg, exs) in parts.items()}, g
 
 
 def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution: float = 1.0,
-                          quasi_stationary: bool = True) -> dict:
+                          quasi_stationary: bool = True, tolerance: float | None = EGRID_ADAPT_TOL,
+                          max_cells: int | None = None) -> dict:
     """Exact MFPT and quasi-stationary rate of the `underdamped` model, in model units.
 
     s: reduced loads, beta = U_b/kT_eff, eps = tau_L/tau0 (arrays broadcast together).
@@ -1004,13 +1047,18 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     Energy grid (omega_b tau_L >= WEAK_FRICTION): solves f at (EGRID_NX, growth g from
     `energy_grid_growth`), at 2 g and 4 g, and at half the x-cells and g; returned: the
     Richardson value in both directions with the growth order measured per point, estimate
-    the whole growth step plus the whole x change (`_energy_grid_extrapolation`).
+    the whole growth step plus the whole x change (`_energy_grid_extrapolation`).  Where
+    that estimate exceeds `tolerance` (default EGRID_ADAPT_TOL; None: never) and its x
+    part does not, the growth is halved while the next solve has at most `max_cells` cells
+    (default EGRID_ADAPT_CELLS x resolution^2; `_energy_grid_adaptive`); `growth` in the
+    result is the finest growth used (NaN on the (x, w) grid).
     """
     s = np.atleast_1d(np.asarray(s, dtype=float))
     beta, eps = (np.broadcast_to(np.asarray(v, dtype=float), s.shape) for v in (beta, eps))
     a = landscape.analyze(s)
     out = {k: np.full(s.shape, np.nan) for k in ("log_mfpt", "log_rate_qs", "rel_error", "qs_rel_error")}
     out["damping_ratio"] = np.sqrt(eps * a.k1)
+    out["growth"] = np.full(s.shape, np.nan)  # the energy grid's finest level growth (NaN: (x, w) grid)
     for k in np.ndindex(s.shape):
         c, x1, x2 = a.coeffs[k], float(a.x1[k]), float(a.x2[k])
         shift = 0.5 * math.log(beta[k] * eps[k])  # t / tau0 = sqrt(beta eps) t_a
@@ -1018,11 +1066,18 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
         if uses_energy_grid(out["damping_ratio"][k]):
             ex, _ = grid_sizes(float(out["damping_ratio"][k]), resolution)
             gr = energy_grid_growth(float(beta[k] * a.barrier[k])) / resolution
-            pts = [solve_point_energy(*args, n1, g1, quasi_stationary)
-                   for n1, g1 in ((ex, gr), (ex, 2 * gr), (ex, 4 * gr), (ex // 2, gr))]
             wall = math.isfinite(landscape.x_wall)
+
+            def solve(n1, g1):
+                G = _EnergyGrid(*args, n1, g1)
+                return _solve_energy_grid(G, quasi_stationary), G.N
+
+            keys = ("log_mfpt", "log_rate_qs") if quasi_stationary else ("log_mfpt",)
+            cap = EGRID_ADAPT_CELLS * resolution**2 if max_cells is None else max_cells
+            res, g_end = _energy_grid_adaptive(solve, ex, gr, wall, keys, tolerance, cap)
+            out["growth"][k] = g_end
             for key, err, sign in (("log_mfpt", "rel_error", 1.0), ("log_rate_qs", "qs_rel_error", -1.0)):
-                value, left = _energy_grid_extrapolation(*(getattr(p, key) for p in pts), wall)
+                value, left = res[key] if key in res else (math.nan, math.nan)
                 out[key][k] = value + sign * shift
                 out[err][k] = math.expm1(left) if math.isfinite(left) else math.nan
             continue
@@ -1038,7 +1093,8 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     return out
 
 
-def contact_underdamped_rates(setup, rows, resolution: float = 1.0, quasi_stationary: bool = True) -> dict:
+def contact_underdamped_rates(setup, rows, resolution: float = 1.0, quasi_stationary: bool = True,
+                              tolerance: float | None = EGRID_ADAPT_TOL) -> dict:
     """SI columns of `method: mfpt_underdamped` for grid rows of a contact setup.
 
     setup: ContactSetup (landscape, m, tau_L, absorb_at, kT_eff); rows: TaskRows
@@ -1049,7 +1105,7 @@ def contact_underdamped_rates(setup, rows, resolution: float = 1.0, quasi_statio
     s = np.asarray(rows.reduced_load, dtype=float)
     beta = ls.energy_scale / np.asarray(setup.kT_eff(rows.K), dtype=float)
     eps = np.full(s.shape, setup.tau_L / setup.time_scale)
-    o = underdamped_log_rates(ls, s, beta, eps, setup.absorb_at, resolution, quasi_stationary)
+    o = underdamped_log_rates(ls, s, beta, eps, setup.absorb_at, resolution, quasi_stationary, tolerance)
     log_tau0 = math.log(setup.time_scale)
     return {"log_rate": -(o["log_mfpt"] + log_tau0), "log_rate_qs": o["log_rate_qs"] - log_tau0,
             "rate_error_estimate": o["rel_error"], "rate_qs_error_estimate": o["qs_rel_error"],

@@ -240,7 +240,9 @@ def test_energy_grid_start_is_second_order_at_low_barrier():
 
 def test_energy_grid_error_estimate_covers_the_error_of_a_coarser_solve():
     ls, a, beta, eps = _problem("sphere", 0.5, 20.0, 100.0)
-    lo = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False)
+    # the coarser solve without growth halvings (with them it would end finer than `hi`)
+    lo = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False,
+                                 tolerance=None)
     hi = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=1.0, quasi_stationary=False)
     true = abs(math.expm1(lo["log_mfpt"][0] - hi["log_mfpt"][0]))
     assert true <= lo["rel_error"][0] + hi["rel_error"][0], (true, lo["rel_error"][0], hi["rel_error"][0])
@@ -266,3 +268,65 @@ def test_energy_grid_agrees_with_phase_space_grid_at_moderate_friction(geo):
     shift = 0.5 * math.log(beta * eps)
     diff = abs(new["log_mfpt"][0] - (f + cx + cw + shift))
     assert diff < new["rel_error"][0] + 0.1 * (abs(cx) + abs(cw)), (diff, new["rel_error"][0], cx, cw)
+
+
+def test_energy_grid_adaptive_growth_halving():
+    # the growth halvings (`_energy_grid_adaptive`) on a synthetic error model ln T(nx, g) =
+    # 1 + a g^p + b (30/nx)^2, cells ~ nx / g: halves g while the estimate is above the
+    # tolerance, stops at the cell cap, never where the x part alone exceeds it, and
+    # keeps the first four solves (the same value and estimate) when it does not refine
+    from types import SimpleNamespace
+
+    def fake(a, p, b):
+        calls = []
+
+        def solve(nx, g):
+            calls.append((nx, g))
+            v = 1.0 + a * g**p + b * (30.0 / nx) ** 2
+            return SimpleNamespace(log_mfpt=v), int(nx / g)
+
+        return solve, calls
+
+    solve, calls = fake(0.05, 1.2, 1e-4)
+    base, _ = U._energy_grid_adaptive(solve, 240, 0.04, False, ("log_mfpt",), None, 10**9)
+    assert len(calls) == 4
+    solve, calls = fake(0.05, 1.2, 1e-4)
+    res, g = U._energy_grid_adaptive(solve, 240, 0.04, False, ("log_mfpt",), 1e-3, 10**9)
+    v, est = res["log_mfpt"]
+    assert est <= math.log1p(1e-3) < base["log_mfpt"][1]
+    assert g < 0.04 and len(calls) == 4 + 2 * round(math.log2(0.04 / g))
+    assert abs(v - 1.0) < 1e-10  # pure powers: both extrapolations exact (the g -> 0, nx -> inf limit is 1)
+    # the cell cap: nx / g = 240 / 0.02 = 12000 cells would be next
+    solve, calls = fake(0.05, 1.2, 1e-4)
+    res, g = U._energy_grid_adaptive(solve, 240, 0.04, False, ("log_mfpt",), 1e-3, 11999)
+    assert g == 0.04 and len(calls) == 4 and res == base
+    # the x change alone above the tolerance: no growth halving
+    solve, calls = fake(1e-4, 1.2, 0.3)
+    res, g = U._energy_grid_adaptive(solve, 240, 0.04, False, ("log_mfpt",), 1e-3, 10**9)
+    assert g == 0.04 and len(calls) == 4 and res["log_mfpt"][1] > math.log1p(1e-3)
+
+
+def test_energy_grid_adaptive_growth_meets_its_estimate_at_1kT():
+    # sphere, omega_b tau_L = 100, 1 kT: growth-limited (changes 4.7e-3, 2.7e-3, 9.8e-4,
+    # 3.1e-4, 1.3e-4 per halving from 0.16 to 0.005 at 240 x-cells).  Reference: ln T_a =
+    # 3.393806 +- 2.2e-4, the extrapolation from 240 x-cells and growth 0.005-0.02 (solves
+    # up to 20x the cells of these; the study in docs/rates.md).  From 120 x-cells and growth
+    # 0.08 (resolution 0.5) with a 130 000-cell cap the growth is halved twice, to 0.02: the
+    # estimate falls from 6.6e-3 to 8.5e-4 (measured error 2.1e-3 -> 3.7e-5; ~7 CPU s) and
+    # covers the reference before and after
+    ls, a, beta, eps = _problem("sphere", 0.5, 1.0, 100.0)
+    args = (a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps)
+    memo = {}
+
+    def solve(nx, g):
+        if (nx, g) not in memo:
+            G = U._EnergyGrid(*args, nx, g)
+            memo[nx, g] = (U._solve_energy_grid(G, False), G.N)
+        return memo[nx, g]
+
+    fixed, g0 = U._energy_grid_adaptive(solve, 120, 0.08, False, ("log_mfpt",), None, 130_000)
+    adapt, g1 = U._energy_grid_adaptive(solve, 120, 0.08, False, ("log_mfpt",), 1e-3, 130_000)
+    assert g0 == 0.08 and g1 == 0.02 and len(memo) == 8
+    assert adapt["log_mfpt"][1] < min(1e-3, 0.3 * fixed["log_mfpt"][1])
+    for v, est in (fixed["log_mfpt"], adapt["log_mfpt"]):
+        assert abs(v - 3.393806) < est + 2.2e-4, (v - 3.393806, est)

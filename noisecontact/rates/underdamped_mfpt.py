@@ -117,7 +117,7 @@ resolution): see docs/rates.md for the measured table.
   (nx/2, g) at nx = EGRID_NX, g = 0.04 up to 10 kT and 0.08 above; where that estimate
   exceeds EGRID_ADAPT_TOL (its x part alone does not), the growth is halved (two more solves,
   (nx, g/2) and (nx/2, g/2)) while the next solve stays within EGRID_ADAPT_CELLS cells
-  (x resolution^2): the low-barrier points, whose solves are small
+  (x resolution^2 at resolution >= 1; below, no halvings): the low-barrier points, whose solves are small
   (`_energy_grid_adaptive`).  docs/rates.md has the measured errors against 2x resolution
   and against much finer reference solves.
 """
@@ -143,7 +143,7 @@ EGRID_GROWTH = 0.08  # energy grid: geometric growth of the level spacing away f
 EGRID_GROWTH_LOW = 0.04  # ... at barriers <= EGRID_LOW_BARRIER kT (the growth error dominates there)
 EGRID_LOW_BARRIER = 10.0
 EGRID_ADAPT_TOL = 1e-3  # energy grid: halve the growth while the estimate (not its x part alone) exceeds this ...
-EGRID_ADAPT_CELLS = 700_000  # ... and the next solve has at most this many cells (x resolution^2)
+EGRID_ADAPT_CELLS = 700_000  # ... and the next solve has at most this many cells (x resolution^2; none below 1)
 SLIDE_DEPTH = 30.0  # kT below the barrier top where the grid may stop (deterministic slide beyond)
 X_MARGIN = 22.0  # kT above max(barrier, 0) where the x-domain ends (sphere, cone)
 W_MARGIN = 12.0  # kT of kinetic energy above the barrier energy at the grid's w edge
@@ -1050,7 +1050,8 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
     the whole growth step plus the whole x change (`_energy_grid_extrapolation`).  Where
     that estimate exceeds `tolerance` (default EGRID_ADAPT_TOL; None: never) and its x
     part does not, the growth is halved while the next solve has at most `max_cells` cells
-    (default EGRID_ADAPT_CELLS x resolution^2; `_energy_grid_adaptive`); `growth` in the
+    (default EGRID_ADAPT_CELLS x resolution^2 at resolution >= 1, none below: coarse quick
+    looks keep their fixed grid and cost; `_energy_grid_adaptive`); `growth` in the
     result is the finest growth used (NaN on the (x, w) grid).
     """
     s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -1073,7 +1074,8 @@ def underdamped_log_rates(landscape, s, beta, eps, absorb_at: float, resolution:
                 return _solve_energy_grid(G, quasi_stationary), G.N
 
             keys = ("log_mfpt", "log_rate_qs") if quasi_stationary else ("log_mfpt",)
-            cap = EGRID_ADAPT_CELLS * resolution**2 if max_cells is None else max_cells
+            # below resolution 1 (quick looks, tests) the grid stays fixed unless max_cells is given
+            cap = (EGRID_ADAPT_CELLS * resolution**2 if resolution >= 1.0 else 0) if max_cells is None else max_cells
             res, g_end = _energy_grid_adaptive(solve, ex, gr, wall, keys, tolerance, cap)
             out["growth"][k] = g_end
             for key, err, sign in (("log_mfpt", "rel_error", 1.0), ("log_rate_qs", "qs_rel_error", -1.0)):

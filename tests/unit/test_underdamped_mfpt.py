@@ -240,9 +240,9 @@ def test_energy_grid_start_is_second_order_at_low_barrier():
 
 def test_energy_grid_error_estimate_covers_the_error_of_a_coarser_solve():
     ls, a, beta, eps = _problem("sphere", 0.5, 20.0, 100.0)
-    # the coarser solve without growth halvings (with them it would end finer than `hi`)
-    lo = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False,
-                                 tolerance=None)
+    # the coarser solve (no growth halvings below resolution 1)
+    lo = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=0.5, quasi_stationary=False)
+    assert lo["growth"][0] == 0.16
     hi = U.underdamped_log_rates(ls, np.array([0.5]), beta, eps, 0.5, resolution=1.0, quasi_stationary=False)
     true = abs(math.expm1(lo["log_mfpt"][0] - hi["log_mfpt"][0]))
     assert true <= lo["rel_error"][0] + hi["rel_error"][0], (true, lo["rel_error"][0], hi["rel_error"][0])

@@ -42,8 +42,13 @@ STEPS_PER_CPU_S = 1.1e7
 #: underdamped at omega_b tau_L 1.13 / 11.3 / 113 ran at 4.8 / 10.3 / 14.6 M steps/CPU-s,
 #: short excursions costing per-event work; contact at 12 kT_c 3.7), docs/rare-events.md
 #: ("Cost estimate: auto's choice measured").  Before: 1.1e7 for every model.
-AMS_STEPS_PER_CPU_S = {"overdamped": 1.26e7, "contact_overdamped": 1.26e7, "underdamped": (1.0e7, 3.0e7),
-                       "contact": 7.5e6}
+#: Replicas in lanes (kernels.lanes_*) then raised the speeds; remeasured on the quiet
+#: machine by scripts/bench_ams.py --quick (20 kT to 5%, docs/benchmarks.md): overdamped
+#: 2.17e7, contact_overdamped 2.53e7, underdamped at omega_b tau_L = 113 3.93e7, contact
+#: 1.68e7 (1.7x, 2.0x, 1.3x and 2.2x the scalar kernel's figures).  The moderate-friction
+#: underdamped figure was not remeasured and keeps its scalar-kernel value.
+AMS_STEPS_PER_CPU_S = {"overdamped": 2.17e7, "contact_overdamped": 2.53e7, "underdamped": (1.0e7, 3.93e7),
+                       "contact": 1.68e7}
 
 #: calibration (module docstring; fitted to the scripts/bench_ams_cost.py measurements in
 #: docs/rare-events.md): (factor at 1 + ln(1/p) = 10, log-log slope in 1 + ln(1/p)) of

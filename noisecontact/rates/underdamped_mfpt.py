@@ -50,7 +50,7 @@ the escape rate above ~20 kT.  Two solves avoid this:
 * `full` (barrier <= CORE_BARRIER): the steady state with the start distribution as
   source; MFPT = its total mass (the mass functional equals T(x2, w) averaged over the
   Maxwell distribution).  The quasi-stationary rate is the smallest eigenvalue (shift-invert
-  with the same LU).
+  with the same LU; ARPACK with a 6-vector Krylov basis, EIGS_NCV: 7-10 back-substitutions).
 * `core` (higher barriers): g = 1 is imposed on the deep well (energies below
   barrier - CORE_DEPTH kT), which removes the near-null mode; the outflux over the
   population is the quasi-stationary rate, and MFPT = 1/rate, both to a relative
@@ -115,8 +115,9 @@ resolution): see docs/rates.md for the measured table.
   extrapolated value is 1.0e-3 off, the raw 480 x 112 solve 2e-5).
 * omega_b tau_L >= WEAK_FRICTION, energy grid: four solves (nx, g), (nx, 2g), (nx, 4g),
   (nx/2, g) at nx = EGRID_NX, g = 0.04 up to 10 kT and 0.08 above; where that estimate
-  exceeds EGRID_ADAPT_TOL (its x part alone does not), the growth is halved (two more solves,
-  (nx, g/2) and (nx/2, g/2)) while the next solve stays within EGRID_ADAPT_CELLS cells
+  exceeds EGRID_ADAPT_TOL (its x part alone does not), the growth is halved (one more solve,
+  (nx, g/2), and (nx/2, g/2) at the growth where the rule may stop) while the next solve stays
+  within EGRID_ADAPT_CELLS cells
   (x resolution^2 at resolution >= 1; below, no halvings): the low-barrier points, whose solves are small
   (`_energy_grid_adaptive`).  docs/rates.md has the measured errors against 2x resolution
   and against much finer reference solves.
@@ -147,6 +148,8 @@ EGRID_ADAPT_CELLS = 700_000  # ... and the next solve has at most this many cell
 SLIDE_DEPTH = 30.0  # kT below the barrier top where the grid may stop (deterministic slide beyond)
 X_MARGIN = 22.0  # kT above max(barrier, 0) where the x-domain ends (sphere, cone)
 W_MARGIN = 12.0  # kT of kinetic energy above the barrier energy at the grid's w edge
+EIGS_NCV = 6  # Krylov basis of the quasi-stationary eigenvalue (shift-invert on the MFPT's LU):
+# 7-10 back-substitutions instead of ARPACK's default 20-21, the same eigenvalue to ~1e-14
 
 _SQRT2PI = math.sqrt(2.0 * math.pi)
 _GL_T, _GL_W = np.polynomial.legendre.leggauss(8)
@@ -477,7 +480,7 @@ def _solve_grid(G: _Grid, want_qs: bool = True) -> UnderdampedPoint:
         log_qs = math.nan
         if want_qs:
             op = spla.LinearOperator(S.shape, matvec=lu.solve, dtype=float)
-            mu = spla.eigs(op, k=1, which="LM", tol=1e-12, maxiter=5000,
+            mu = spla.eigs(op, k=1, which="LM", tol=1e-12, maxiter=5000, ncv=EIGS_NCV,
                            v0=np.ones(S.shape[0]), return_eigenvectors=False)
             lam = -1.0 / float(mu[0].real)
             log_qs = math.log(lam)
@@ -516,10 +519,11 @@ _GE_T, _GE_W = np.polynomial.legendre.leggauss(12)
 
 def _levels_between(phi, lo, hi, levels):
     """x in [lo, hi] with phi(x) = level for each level (phi monotone on [lo, hi]; levels
-    inside [min, max] of phi there): vectorised bisection."""
+    inside [min, max] of phi there): vectorised bisection (lo, hi scalars or arrays like
+    levels: every column's crossings in one pass)."""
     levels = np.asarray(levels, dtype=float)
-    a = np.full(levels.shape, float(lo))
-    b = np.full(levels.shape, float(hi))
+    a = np.broadcast_to(np.asarray(lo, dtype=float), levels.shape).copy()
+    b = np.broadcast_to(np.asarray(hi, dtype=float), levels.shape).copy()
     fa = phi(a) - levels
     for _ in range(64):
         m = 0.5 * (a + b)
@@ -534,11 +538,18 @@ def _levels_between(phi, lo, hi, levels):
 def _sqrt_end_quad(f, xa, xb):
     """int_xa^xb f(x) dx for f with square-root behaviour at either end (x = xa + (xb - xa)
     (1 - cos t)/2 makes it smooth); xa, xb arrays (equal lengths), f vectorised."""
+    return _sqrt_end_quads(lambda x: (f(x),), xa, xb)[0]
+
+
+def _sqrt_end_quads(fs, xa, xb):
+    """`_sqrt_end_quad` of several integrands at once: fs(x) returns a tuple of arrays on the
+    same nodes (shared work such as phi(x) is done once; each sum is formed exactly as in
+    `_sqrt_end_quad`, so the results are the same to the last bit)."""
     t = 0.5 * math.pi * (_GE_T + 1.0)
     xa, xb = np.asarray(xa, dtype=float)[:, None], np.asarray(xb, dtype=float)[:, None]
     x = xa + (xb - xa) * 0.5 * (1.0 - np.cos(t))
     dx = (xb - xa) * 0.5 * np.sin(t) * 0.5 * math.pi
-    return np.sum(f(x) * dx * _GE_W, axis=1)
+    return [np.sum(f * dx * _GE_W, axis=1) for f in fs(x)]
 
 
 class _EnergyGrid:
@@ -642,16 +653,19 @@ class _EnergyGrid:
         self.seg = np.zeros((nx, ne))  # int e^-phi dx over the cell's part of w = 0
         self.xn = 0.5 * (xe[1:] + xe[:-1])
         sq = math.sqrt(0.5 * math.pi)
+        # x where phi crosses each level inside each column (one bisection for all columns)
+        lo_c, hi_c = np.minimum(pf[:-1], pf[1:])[:, None], np.maximum(pf[:-1], pf[1:])[:, None]
+        cross = (Ee[None, :] > lo_c) & (Ee[None, :] < hi_c)
+        xc_all = np.full(cross.shape, np.nan)
+        ci, cj = np.nonzero(cross)
+        if ci.size:
+            xc_all[ci, cj] = _levels_between(phi, xe[ci], xe[ci + 1], Ee[cj])
         for i in range(nx):
             a, b_ = xe[i], xe[i + 1]
             pa, pb = pf[i], pf[i + 1]
             pmin, pmax = min(pa, pb), max(pa, pb)
             inc = pb > pa
-            # x where phi crosses each level inside the column
-            inside = (Ee > pmin) & (Ee < pmax)
-            xc = np.full(Ee.shape, np.nan)
-            if np.any(inside):
-                xc[inside] = _levels_between(phi, a, b_, Ee[inside])
+            xc = xc_all[i]
             # support of level j in the column: phi < E_j
             sa = np.where(Ee >= pmax, a, np.where(Ee <= pmin, np.nan, a if inc else xc))
             sb = np.where(Ee >= pmax, b_, np.where(Ee <= pmin, np.nan, xc if inc else b_))
@@ -673,31 +687,29 @@ class _EnergyGrid:
             mid = np.where((E0 > pmin) & (E0 < pmax), xc[j], 0.5 * (xa + xb))
             E0c, E1c = E0[:, None], E1[:, None]
 
-            def cell_pi(x):
-                p = phi(x)
-                e0 = np.exp(-np.maximum(E0c, p))
-                return sq * (e0 * erfcx(np.sqrt(np.maximum(E0c - p, 0.0)))
-                             - np.exp(-E1c) * erfcx(np.sqrt(np.maximum(E1c - p, 0.0))))
+            e1c = np.exp(-E1c)
 
-            def cell_flow(x):
-                return np.exp(-np.maximum(E0c, phi(x))) - np.exp(-E1c)
-
-            def cell_e(x):
-                # int E e^-E / sqrt(2 (E - phi)) dE = phi * (pi integrand) + int (u e^-E / sqrt(2u)) du
+            def cell_integrands(x):
+                # (E, pi, x pi, flow) integrands on shared nodes: phi, the exponentials and
+                # erfcx once (the same expressions as one integrand at a time, to the bit)
                 p = phi(x)
                 ua, ub = np.maximum(E0c - p, 0.0), np.maximum(E1c - p, 0.0)
                 e0 = np.exp(-np.maximum(E0c, p))
+                ra, rb = np.sqrt(ua), np.sqrt(ub)
+                ea, eb = erfcx(ra), erfcx(rb)
+                cp = sq * (e0 * ea - e1c * eb)  # int e^-E / |w| dE over the band at x
 
-                def part(u, eu):  # int_u^inf sqrt(u'/2) e^-(phi + u') du' = e^-E (sqrt(u/2) + sq/2 erfcx(sqrt u))
-                    return eu * (np.sqrt(0.5 * u) + 0.5 * sq * erfcx(np.sqrt(u)))
-
-                return p * cell_pi(x) + part(ua, e0) - part(ub, np.exp(-E1c))
+                # int E e^-E / sqrt(2 (E - phi)) dE = phi * (pi integrand) + int (u e^-E / sqrt(2u)) du;
+                # int_u^inf sqrt(u'/2) e^-(phi + u') du' = e^-E (sqrt(u/2) + sq/2 erfcx(sqrt u))
+                ce = p * cp + e0 * (np.sqrt(0.5 * ua) + 0.5 * sq * ea) - e1c * (np.sqrt(0.5 * ub) + 0.5 * sq * eb)
+                return ce, cp, x * cp, e0 - e1c
 
             for s0, s1 in ((xa, mid), (mid, xb)):
-                self.em[i, j] += _sqrt_end_quad(cell_e, s0, s1)
-                self.pi[i, j] += _sqrt_end_quad(cell_pi, s0, s1)
-                self.xm[i, j] += _sqrt_end_quad(lambda x: x * cell_pi(x), s0, s1)
-                self.flow[i, j] += _sqrt_end_quad(cell_flow, s0, s1)
+                q_e, q_pi, q_x, q_f = _sqrt_end_quads(cell_integrands, s0, s1)
+                self.em[i, j] += q_e
+                self.pi[i, j] += q_pi
+                self.xm[i, j] += q_x
+                self.flow[i, j] += q_f
             # the part of w = 0 in the cell: phi in [E0, E1]
             ga, gb = np.maximum(pmin, E0), np.minimum(pmax, E1)
             has = gb > ga
@@ -705,9 +717,11 @@ class _EnergyGrid:
             xs1 = np.where(gb >= pmax, b_ if inc else a, xc[j + 1])
             lo_, hi_ = np.minimum(xs0, xs1), np.maximum(xs0, xs1)
             if np.any(has):
-                self.seg[i, j[has]] = _sqrt_end_quad(lambda x: np.exp(-phi(x)), lo_[has], hi_[has])
-                tw = _sqrt_end_quad(lambda x: np.abs(self.dphi(x)) * np.exp(-phi(x)), lo_[has], hi_[has])
-                tx = _sqrt_end_quad(lambda x: x * np.abs(self.dphi(x)) * np.exp(-phi(x)), lo_[has], hi_[has])
+                def seg_integrands(x):
+                    ep, ad = np.exp(-phi(x)), np.abs(self.dphi(x))
+                    return ep, ad * ep, x * ad * ep
+
+                self.seg[i, j[has]], tw, tx = _sqrt_end_quads(seg_integrands, lo_[has], hi_[has])
                 self.xturn[i, j[has]] = np.where(tw > 0, tx / np.where(tw > 0, tw, 1.0), 0.5 * (lo_[has] + hi_[has]))
         self.exists = self.pi > 0
         self.ebar = np.where(self.exists, self.em / np.where(self.exists, self.pi, 1.0), np.nan)
@@ -882,8 +896,8 @@ def _solve_energy_grid(G: _EnergyGrid, want_qs: bool = True) -> UnderdampedPoint
         log_qs = math.nan
         if want_qs:
             op = spla.LinearOperator(S.shape, matvec=lu.solve, dtype=float)
-            mu = spla.eigs(op, k=1, which="LM", tol=1e-12, maxiter=5000, v0=np.ones(S.shape[0]),
-                           return_eigenvectors=False)
+            mu = spla.eigs(op, k=1, which="LM", tol=1e-12, maxiter=5000, ncv=EIGS_NCV,
+                           v0=np.ones(S.shape[0]), return_eigenvectors=False)
             log_qs = math.log(-1.0 / float(mu[0].real))
         return UnderdampedPoint(log_T, log_qs, G.nx, G.ne, "full")
     core_c = np.zeros((G.nx, G.ne), bool)
@@ -999,28 +1013,47 @@ def _energy_grid_adaptive(solve, ex: int, gr: float, wall: bool, keys, tolerance
     part is not, halvings of the growth while the next solve stays within `max_cells`.
 
     solve(nx, growth) -> (point, cells).  Returns {key: (value, estimate)} (log quantities)
-    and the growth of the finest solve.  One halving adds the solves (nx, g/2) and
-    (nx/2, g/2); the extrapolation then uses the levels g/2, g, 2g and the x change at g/2
-    (see `_energy_grid_extrapolation`).  Points whose first estimate meets the tolerance,
+    and the growth of the finest solve.  One halving adds the solve (nx, g/2), and (nx/2, g/2)
+    unless the growth part alone at g/2 still exceeds the tolerance (then the rule halves again
+    whatever the x part, as long as the last measured one was below it); the extrapolation then
+    uses the levels g/2, g, 2g and the x change at g/2 (see `_energy_grid_extrapolation`).
+    Points whose first estimate meets the tolerance,
     or whose x part alone exceeds it (halving the growth cannot meet it), keep the four
     solves: their values are unchanged."""
     g = gr
     pts = {(ex, gr): solve(ex, gr), (ex, 2 * gr): solve(ex, 2 * gr), (ex, 4 * gr): solve(ex, 4 * gr),
            (ex // 2, gr): solve(ex // 2, gr)}
     while True:
+        # the next solve's size: the cell count grows by the same factor as at the last halving
+        n1, n2 = pts[ex, g][1], pts[ex, 2 * g][1]
+        more = tolerance is not None and n1 * n1 / n2 <= max_cells
+        if more and (ex // 2, g) not in pts:
+            # after a halving the half-x solve serves only the extrapolation at the last growth
+            # and the x part of the rule: where the growth part alone exceeds the tolerance and
+            # the x part last measured (at a coarser growth) is below it, the rule halves again
+            # without it, so it is solved only at the growth where the rule may stop (the same
+            # decisions unless the x part crosses the tolerance between two halvings; one solve
+            # fewer per intermediate halving)
+            tol = math.log1p(tolerance)
+            eg_only = {k: _energy_grid_parts(*(getattr(pts[ex, h][0], k) for h in (g, 2 * g, 4 * g)),
+                                             math.nan, wall)[1] for k in keys}
+            if any(math.isfinite(v) and v > tol and x_part[k] < tol for k, v in eg_only.items()):
+                g = 0.5 * g
+                pts[ex, g] = solve(ex, g)
+                continue
+        if (ex // 2, g) not in pts:
+            pts[ex // 2, g] = solve(ex // 2, g)
         parts = {k: _energy_grid_parts(*(getattr(pts[n, h][0], k) for n, h in
                                          ((ex, g), (ex, 2 * g), (ex, 4 * g), (ex // 2, g))), wall) for k in keys}
-        if tolerance is None:
+        x_part = {k: exs for k, (_v, _eg, exs) in parts.items()}  # the last measured x part
+        if not more:
             break
         tol = math.log1p(tolerance)
         need = [k for k, (_v, eg, exs) in parts.items() if math.isfinite(eg + exs) and eg + exs > tol and exs < tol]
-        # the next solve's size: the cell count grows by the same factor as at the last halving
-        n1, n2 = pts[ex, g][1], pts[ex, 2 * g][1]
-        if not need or n1 * n1 / n2 > max_cells:
+        if not need:
             break
         g = 0.5 * g
         pts[ex, g] = solve(ex, g)
-        pts[ex // 2, g] = solve(ex // 2, g)
     return {k: (v, eg + exs) for k, (v, eg, exs) in parts.items()}, g
 
 

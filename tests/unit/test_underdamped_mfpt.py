@@ -294,7 +294,8 @@ def test_energy_grid_adaptive_growth_halving():
     res, g = U._energy_grid_adaptive(solve, 240, 0.04, False, ("log_mfpt",), 1e-3, 10**9)
     v, est = res["log_mfpt"]
     assert est <= math.log1p(1e-3) < base["log_mfpt"][1]
-    assert g < 0.04 and len(calls) == 4 + 2 * round(math.log2(0.04 / g))
+    h = round(math.log2(0.04 / g))  # halvings; the half-x solve only where the rule may stop
+    assert g < 0.04 and 4 + h + 1 <= len(calls) <= 4 + 2 * h
     assert abs(v - 1.0) < 1e-10  # pure powers: both extrapolations exact (the g -> 0, nx -> inf limit is 1)
     # the cell cap: nx / g = 240 / 0.02 = 12000 cells would be next
     solve, calls = fake(0.05, 1.2, 1e-4)
@@ -306,14 +307,61 @@ def test_energy_grid_adaptive_growth_halving():
     assert g == 0.04 and len(calls) == 4 and res["log_mfpt"][1] > math.log1p(1e-3)
 
 
+def _adaptive_every_half_x(solve, ex, gr, wall, keys, tolerance, max_cells):
+    """The halving rule with the half-x solve at every growth (the rule before the intermediate
+    half-x solves were skipped), for the comparison below."""
+    g = gr
+    pts = {(n, h): solve(n, h) for n, h in ((ex, gr), (ex, 2 * gr), (ex, 4 * gr), (ex // 2, gr))}
+    while True:
+        parts = {k: U._energy_grid_parts(*(getattr(pts[n, h][0], k) for n, h in
+                                           ((ex, g), (ex, 2 * g), (ex, 4 * g), (ex // 2, g))), wall) for k in keys}
+        tol = math.log1p(tolerance)
+        need = [k for k, (_v, eg, exs) in parts.items() if eg + exs > tol and exs < tol]
+        n1, n2 = pts[ex, g][1], pts[ex, 2 * g][1]
+        if not need or n1 * n1 / n2 > max_cells:
+            break
+        g = 0.5 * g
+        pts[ex, g], pts[ex // 2, g] = solve(ex, g), solve(ex // 2, g)
+    return {k: (v, eg + exs) for k, (v, eg, exs) in parts.items()}, g
+
+
+def test_energy_grid_adaptive_skips_only_unused_half_x_solves():
+    # skipping the intermediate half-x solves changes no decision and no value: the same
+    # final growth and the same (value, estimate) to the bit as the rule that solves them
+    # all, over growth-limited, x-limited, mixed and capped synthetic error models
+    from types import SimpleNamespace
+
+    def fake(a, p, b, q=2.0):
+        calls = []
+
+        def solve(nx, g):
+            calls.append((nx, g))
+            return SimpleNamespace(log_mfpt=1.0 + a * g**p + b * (30.0 / nx) ** q + 0.3 * a * b * g / nx), int(nx / g)
+
+        return solve, calls
+
+    skipped = 0
+    for a, p, b, cap in ((0.05, 1.2, 1e-4, 10**9), (0.2, 0.9, 2e-4, 10**9), (0.05, 1.2, 1e-4, 30_000),
+                         (1e-3, 1.5, 1e-3, 10**9), (0.02, 1.6, 5e-4, 10**9), (1e-4, 1.2, 0.3, 10**9)):
+        s1, c1 = fake(a, p, b)
+        s2, c2 = fake(a, p, b)
+        new = U._energy_grid_adaptive(s1, 240, 0.04, False, ("log_mfpt",), 1e-3, cap)
+        ref = _adaptive_every_half_x(s2, 240, 0.04, False, ("log_mfpt",), 1e-3, cap)
+        assert new == ref, (a, p, b, cap)
+        assert set(c1) <= set(c2) and len(c1) <= len(c2)
+        skipped += len(c2) - len(c1)
+    assert skipped > 0  # at least one model halves more than once
+
+
 def test_energy_grid_adaptive_growth_meets_its_estimate_at_1kT():
     # sphere, omega_b tau_L = 100, 1 kT: growth-limited (changes 4.7e-3, 2.7e-3, 9.8e-4,
     # 3.1e-4, 1.3e-4 per halving from 0.16 to 0.005 at 240 x-cells).  Reference: ln T_a =
     # 3.393806 +- 2.2e-4, the extrapolation from 240 x-cells and growth 0.005-0.02 (solves
     # up to 20x the cells of these; the study in docs/rates.md).  From 120 x-cells and growth
-    # 0.08 (resolution 0.5) with a 130 000-cell cap the growth is halved twice, to 0.02: the
-    # estimate falls from 6.6e-3 to 8.5e-4 (measured error 2.1e-3 -> 3.7e-5; ~7 CPU s) and
-    # covers the reference before and after
+    # 0.08 (resolution 0.5) with a 130 000-cell cap the growth is halved twice, to 0.02 (seven
+    # solves: the half-x solve at the intermediate 0.04 is skipped): the estimate falls from
+    # 6.6e-3 to 8.5e-4 (measured error 2.1e-3 -> 3.7e-5; ~6 CPU s) and covers the reference
+    # before and after
     ls, a, beta, eps = _problem("sphere", 0.5, 1.0, 100.0)
     args = (a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps)
     memo = {}
@@ -326,7 +374,7 @@ def test_energy_grid_adaptive_growth_meets_its_estimate_at_1kT():
 
     fixed, g0 = U._energy_grid_adaptive(solve, 120, 0.08, False, ("log_mfpt",), None, 130_000)
     adapt, g1 = U._energy_grid_adaptive(solve, 120, 0.08, False, ("log_mfpt",), 1e-3, 130_000)
-    assert g0 == 0.08 and g1 == 0.02 and len(memo) == 8
+    assert g0 == 0.08 and g1 == 0.02 and len(memo) == 7  # (60, 0.04) is not needed
     assert adapt["log_mfpt"][1] < min(1e-3, 0.3 * fixed["log_mfpt"][1])
     for v, est in (fixed["log_mfpt"], adapt["log_mfpt"]):
         assert abs(v - 3.393806) < est + 2.2e-4, (v - 3.393806, est)

@@ -54,8 +54,9 @@ def run_mfpt_underdamped(config, rows) -> MethodResult:
 
 
 def mfpt_underdamped_cost(config, rows):
-    _du, _beta, _k1, _k2, columns = contact_scales(config.setup, rows)
-    return underdamped_cpu_seconds(columns["damping_ratio"])
+    du, beta, _k1, _k2, columns = contact_scales(config.setup, rows)
+    wall = bool(np.isfinite(config.setup.landscape.x_wall))
+    return underdamped_cpu_seconds(columns["damping_ratio"], du * beta, wall)
 
 
 @dataclass(frozen=True)

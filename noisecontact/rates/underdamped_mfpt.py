@@ -1147,11 +1147,19 @@ def contact_underdamped_rates(setup, rows, resolution: float = 1.0, quasi_statio
             "damping_ratio": o["damping_ratio"]}
 
 
-def underdamped_cpu_seconds(damping_ratio) -> np.ndarray:
-    """CPU seconds per grid row at resolution 1 (for `cost`): measured 4-10 s for
-    omega_b tau_L < 3 (four (x, w) solves); above, four energy-grid solves at 240 x-cells,
-    ~2.5x the previous three at 120 (11.8 CPU s measured at 1 kT, omega_b tau_L = 100,
-    with the quasi-stationary eigenvalue, on a machine at load average ~15),
-    scripts/bench_underdamped.py."""
+def underdamped_cpu_seconds(damping_ratio, barrier_kT=None, wall: bool = False) -> np.ndarray:
+    """CPU seconds per grid row at resolution 1 (for `cost`: the dry run, auto, ramp_exact),
+    the quasi-stationary eigenvalue included, on one quiet core.
+
+    Measured (scripts/bench_underdamped.py; the 84-point table of docs/rates.md at 7bfaf25,
+    load 1-2, times the ratio 0.62-0.77 of this solver to that one measured side by side):
+    omega_b tau_L < 3, four (x, w) solves: mean 3.0-3.6 s (1.4-6.2) -> 3 s (punch 3.5 s);
+    energy grid above 10 kT (growth 0.08, rarely halved): mean 6.2-7.1 s -> 5 s; at or below
+    10 kT (growth 0.04, halved where the estimate asks): sphere and cone mean 15-17 s -> 11 s,
+    the flat punch (wall start, halved to 0.01 at omega_b tau_L >= 10) mean 32 s -> 23 s.
+    Without barrier_kT every energy-grid row takes the low-barrier value."""
     r = np.asarray(damping_ratio, dtype=float)
-    return np.where(uses_energy_grid(r), 10.0, 8.0)
+    b = np.broadcast_to(np.asarray(0.0 if barrier_kT is None else barrier_kT, dtype=float), r.shape)
+    low = b <= EGRID_LOW_BARRIER
+    egrid = np.where(low, 23.0 if wall else 11.0, 5.0)
+    return np.where(uses_energy_grid(r), egrid, 3.5 if wall else 3.0)

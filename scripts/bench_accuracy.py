@@ -45,6 +45,19 @@ def measure(cfg, kdt, n, correct, scheme, seed):
     return r["rate"] / exact - 1, 1 / math.sqrt(r["n_events"]), cpu, r["n_steps"]
 
 
+def _without_plot(argv):
+    """argv less its --plot option (`--plot PATH` or `--plot=PATH`)."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == "--plot":
+            skip = True
+        elif not a.startswith("--plot="):
+            out.append(a)
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--full", action="store_true",
@@ -53,7 +66,9 @@ def main(argv=None):
     ap.add_argument("--plot", default="bench_accuracy.png")
     add_json_option(ap, __file__)
     args = ap.parse_args(argv)
-    record = BenchRecord(__file__, args, __doc__)
+    record = BenchRecord(__file__, argparse.Namespace(**{k: v for k, v in vars(args).items() if k != "plot"}),
+                         __doc__)
+    record.argv = _without_plot(record.argv)  # the plot is an output, like --json: its path is not recorded
     kdts = (0.05, 0.1, 0.2, 0.4)
     sizes = (1000, 10000, 100000) if args.full else (1000, 10000)
     # warm-up: compile or load the cached kernels

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from ..contact.base import SMALLEST_REDUCED_LOAD, Analysis, reduced_curvature, reduced_force
-from .mfpt import NEAR_PC_BARRIER, SLIDE_LEVELS, graded_breaks, log_mfpt, log_spaced_nodes, slide_level_points
+from .mfpt import NEAR_PC_BARRIER, SLIDE_LEVELS, graded_breaks, log_mfpt, log_spaced_nodes, near_pc_segments
 
 
 def reduced_V(c, x):
@@ -237,29 +237,13 @@ def contact_log_mfpt_local(landscape, s, beta_c, absorb_at: float, ito: bool = F
     dV2 = lv.dV(gap)  # V(x2) - V(x1) < 0
     k1 = an.k1
     w1 = 1.0 / np.sqrt(beta * x1 * k1)
-    if math.isfinite(landscape.x_wall):
+    wall = math.isfinite(landscape.x_wall)
+    if wall:
         w2 = 1.0 / (beta * landscape.x_wall * landscape.wall_force(s))
-        eR = gap.copy()
     else:
         w2 = 1.0 / np.sqrt(beta * an.x2 * np.abs(an.k2))
-        eR = gap + np.maximum(8.0 * w2, 0.05)
-        for _ in range(200):
-            short = beta * (lv.dV(eR) - dV2) < 60.0
-            if not np.any(short):
-                break
-            eR = np.where(short, gap + 1.6 * (eR - gap), eR)
-    eb = (absorb_at - 1.0) * x1
-    emid = 0.5 * gap
-    zero = np.zeros_like(x1)
-    h1 = np.minimum(w1, gap) / 3.0
-    h2 = np.minimum(w2, gap) / 3.0
-    past, G_b = slide_level_points(lv.dV, beta, eb)
-    segments = [
-        past,
-        graded_breaks(zero, emid, h1, toward_hi=False),
-        graded_breaks(emid, gap, h2, toward_hi=True),
-        graded_breaks(gap, eR, h2, toward_hi=False),
-    ]
+    eb, segments, G_b = near_pc_segments(lv.dV, dV2, beta, x1, gap, w1, w2, wall, absorb_at)
+    past = segments[0]
     bb = beta[:, None]
     x1_ = x1[:, None]
     dV2_ = dV2[:, None]

@@ -279,6 +279,38 @@ def slide_level_points(energy, beta, eb, levels=SLIDE_LEVELS):
     return e[:, ::-1], G_b
 
 
+def near_pc_segments(energy, e_well, beta, x1, gap, w1, w2, wall: bool, absorb_at: float):
+    """The panels of the near-Pc quadrature in e = x - x1 (`mfpt`'s u and `mfpt_contact`'s V
+    alike; docs/physics.md, "Units and dimensionless scales"): `energy(e)` above the barrier
+    top, e_well its value at the well (e = gap), w1 and w2 the thermal widths at the
+    barrier and the well.  Past the barrier the slide levels down to the absorbing point
+    eb = (absorb_at - 1) x1 (`slide_level_points`), graded panels over [0, gap/2] and
+    [gap/2, gap], and beyond the well up to the wall (wall: it stands at the well's far
+    side, e = gap) or to where beta (energy - e_well) >= 60.  Returns (eb, segments, G_b)."""
+    if wall:
+        eR = gap.copy()
+    else:
+        eR = gap + np.maximum(8.0 * w2, 0.05)
+        for _ in range(200):
+            short = beta * (energy(eR) - e_well) < 60.0
+            if not np.any(short):
+                break
+            eR = np.where(short, gap + 1.6 * (eR - gap), eR)
+    eb = (absorb_at - 1.0) * x1
+    emid = 0.5 * gap
+    zero = np.zeros_like(x1)
+    h1 = np.minimum(w1, gap) / 3.0
+    h2 = np.minimum(w2, gap) / 3.0
+    past, G_b = slide_level_points(energy, beta, eb)
+    segments = [
+        past,
+        graded_breaks(zero, emid, h1, toward_hi=False),
+        graded_breaks(emid, gap, h2, toward_hi=True),
+        graded_breaks(gap, eR, h2, toward_hi=False),
+    ]
+    return eb, segments, G_b
+
+
 def log_spaced_nodes(eb, e_deep):
     """Nodes e and weights (in v = ln(-e)) of 24 panels x 16 Gauss-Legendre points on
     [eb, e_deep] < 0, per row: the deep slide past the panels, where 1/u' varies like 1/e."""
@@ -313,29 +345,10 @@ def _log_mfpt_near_pc(landscape, s, an, beta, absorb_at: float) -> np.ndarray:
     loc = landscape.local_energy(an)
     c, x1, gap, du = an.coeffs, an.x1, an.gap, an.barrier
     w1 = 1.0 / np.sqrt(beta * an.k1)
-    zero = np.zeros_like(x1)
-    if math.isfinite(landscape.x_wall):
-        w2 = 1.0 / (beta * landscape.wall_force(s))
-        eR = gap.copy()
-    else:
-        w2 = 1.0 / np.sqrt(beta * np.abs(an.k2))
-        eR = gap + np.maximum(8.0 * w2, 0.05)
-        for _ in range(200):
-            short = beta * (loc.energy(eR) + du) < 60.0
-            if not np.any(short):
-                break
-            eR = np.where(short, gap + 1.6 * (eR - gap), eR)
-    eb = (absorb_at - 1.0) * x1
-    emid = 0.5 * gap
-    h1 = np.minimum(w1, gap) / 3.0
-    h2 = np.minimum(w2, gap) / 3.0
-    past, G_b = slide_level_points(loc.energy, beta, eb)
-    segments = [
-        past,
-        graded_breaks(zero, emid, h1, toward_hi=False),
-        graded_breaks(emid, gap, h2, toward_hi=True),
-        graded_breaks(gap, eR, h2, toward_hi=False),
-    ]
+    wall = math.isfinite(landscape.x_wall)
+    w2 = 1.0 / (beta * landscape.wall_force(s)) if wall else 1.0 / np.sqrt(beta * np.abs(an.k2))
+    eb, segments, G_b = near_pc_segments(loc.energy, -du, beta, x1, gap, w1, w2, wall, absorb_at)
+    past = segments[0]
     bb = beta[:, None]
     du_ = du[:, None]
     log_beta = np.log(beta)[:, None]

@@ -5,13 +5,12 @@ Bad input raises InputError (one line, exit 2) before anything is written.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import click
 
 from .errors import InputError
-from .readers import split_fix_item
+from .readers import finite_number, split_fix_item
 
 FIXABLE = ("n", "sigma1", "Pc", "B", "ln_nu0")
 
@@ -32,12 +31,7 @@ def _parse_fix(items, table, model) -> dict:
                                  "give a number instead")
             fixed["B"] = table.B_physical
             continue
-        try:
-            v = float(value)
-        except ValueError:
-            raise InputError(f"--fix {item!r}: {value!r} is not a number") from None
-        if not math.isfinite(v):
-            raise InputError(f"--fix {item!r}: the value must be finite")
+        v = finite_number(value, f"--fix {item!r}:")
         fixed[name] = abs(v) if name == "Pc" else v
     return fixed
 

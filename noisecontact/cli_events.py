@@ -9,7 +9,7 @@ import math
 import click
 
 from .errors import InputError
-from .readers import split_fix_item
+from .readers import finite_number, split_fix_item
 
 FIX_NAMES = ("n", "nu", "Pc", "delta_G_over_kT", "ln_k0", "s", "sigma1")
 
@@ -19,12 +19,7 @@ def parse_event_fix(items) -> dict:
     fixed = {}
     for item in items:
         name, value = split_fix_item(item, FIX_NAMES)
-        try:
-            v = float(value)
-        except ValueError:
-            raise InputError(f"--fix {item!r}: {value!r} is not a number") from None
-        if not math.isfinite(v):
-            raise InputError(f"--fix {item!r}: the value must be finite")
+        v = finite_number(value, f"--fix {item!r}:")
         if name == "nu":
             if not 0.05 <= v <= 1.0:
                 raise InputError(f"--fix nu={v:g}: nu must lie in [0.05, 1]")

@@ -6,7 +6,9 @@ allowed range.  `load_yaml` reads the config text itself, refusing a key given t
 """
 from __future__ import annotations
 
+import csv
 import difflib
+import io
 import math
 import re
 import reprlib
@@ -173,6 +175,38 @@ def read_table_text(path) -> str:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InputError(f"{path}: not UTF-8 text, neither an HDF5 results file nor a CSV table") from None
+
+
+def finite_number(text: str, where: str) -> float:
+    """float(text) for a number quoted from the input (a table cell, a --fix value):
+    InputError "<where> '<text>' is not a number" / "... is not finite" (text clipped)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise InputError(f"{where} {clip(text)!r} is not a number") from None
+    if not math.isfinite(x):
+        raise InputError(f"{where} {clip(text)!r} is not finite")
+    return x
+
+
+def read_csv_table(path, expected: str):
+    """A CSV table (`collapse`, `fit-events`) -> (header, body rows, their line numbers):
+    blank lines and lines starting with '#' skipped, the delimiter the most frequent of
+    comma, semicolon and tab in the header row (comma if none).  InputError (one line) for
+    an unreadable or empty table (`expected` says what it should hold) and for a column
+    named twice in the header."""
+    text = read_table_text(path)
+    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise InputError(f"{path}: empty table (expected {expected})")
+    first = lines[0][1]
+    delim = max((",", ";", "\t"), key=first.count)
+    rows = list(csv.reader(io.StringIO("\n".join(ln for _, ln in lines)), delimiter=delim))
+    header = [h.strip() for h in rows[0]]
+    if len(set(header)) != len(header):
+        dup = next(h for h in header if header.count(h) > 1)
+        raise InputError(f"{path}: column '{dup}' appears twice in the header")
+    return header, rows[1:], [ln for ln, _ in lines[1:]]
 
 
 def split_fix_item(item: str, allowed) -> tuple[str, str]:

@@ -7,8 +7,6 @@ rates carry no error, e.g. deterministic methods).  HDF5 tables always use the s
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -17,7 +15,7 @@ import h5py
 import numpy as np
 
 from ..errors import InputError
-from ..readers import clip, read_table_text
+from ..readers import finite_number, read_csv_table
 
 #: K and 1/K of a CSV row must both be normal floats (K = 1e-320 gives 1/K = inf and a singular fit)
 CSV_NOISE_RANGE = (1e-300, 1e300)
@@ -186,22 +184,7 @@ def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=N
     as rate).  Lines starting with '#' are comments; delimiter comma, semicolon or tab.
     """
     path = Path(path)
-    text = read_table_text(path)
-    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
-        raise InputError(f"{path}: empty table (expected a header row and data rows)")
-    first = lines[0][1]
-    delim = max((",", ";", "\t"), key=first.count)
-    if first.count(delim) == 0:
-        delim = ","
-    reader = csv.reader(io.StringIO("\n".join(ln for _, ln in lines)), delimiter=delim)
-    rows = list(reader)
-    header = [h.strip() for h in rows[0]]
-    body = rows[1:]
-    linenos = [ln for ln, _ in lines[1:]]
-    if len(set(header)) != len(header):
-        dup = next(h for h in header if header.count(h) > 1)
-        raise InputError(f"{path}: column '{dup}' appears twice in the header")
+    header, body, linenos = read_csv_table(path, "a header row and data rows")
 
     def need(name, option, what):
         if name not in header:
@@ -245,13 +228,7 @@ def from_csv(path, *, load_col=None, noise_col=None, noise_kind=None, rate_col=N
             return math.nan
         if v == "":
             raise InputError(f"{path}: line {lineno}: column '{name}' is empty")
-        try:
-            x = float(v)
-        except ValueError:
-            raise InputError(f"{path}: line {lineno}: column '{name}' value {clip(v)!r} is not a number") from None
-        if not math.isfinite(x):
-            raise InputError(f"{path}: line {lineno}: column '{name}' value {clip(v)!r} is not finite")
-        return x
+        return finite_number(v, f"{path}: line {lineno}: column '{name}' value")
 
     P, N, R, S = [], [], [], []
     names = (header[i_load], header[i_noise], header[i_rate], None if i_se is None else header[i_se])

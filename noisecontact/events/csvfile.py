@@ -10,15 +10,12 @@ line naming its line number and column.
 """
 from __future__ import annotations
 
-import csv
-import io
-import math
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ..readers import read_table_text
+from ..readers import finite_number, read_csv_table
 from .data import EventData, noise_weights
 
 CLAMP = ("load", "lifetime", "censored")
@@ -27,18 +24,7 @@ RAMP = ("loading_rate", "rupture_load", "start_load", "at_Pc")
 
 def read_csv_events(path, *, m=None, tau_L=None) -> EventData:
     path = Path(path)
-    text = read_table_text(path)
-    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
-        raise InputError(f"{path}: empty table (expected a header row and one row per event)")
-    first = lines[0][1]
-    delim = max((",", ";", "\t"), key=first.count)
-    rows = list(csv.reader(io.StringIO("\n".join(ln for _, ln in lines)), delimiter=delim))
-    header = [h.strip() for h in rows[0]]
-    body, linenos = rows[1:], [ln for ln, _ in lines[1:]]
-    if len(set(header)) != len(header):
-        dup = next(h for h in header if header.count(h) > 1)
-        raise InputError(f"{path}: column '{dup}' appears twice in the header")
+    header, body, linenos = read_csv_table(path, "a header row and one row per event")
     is_clamp, is_ramp = "lifetime" in header, "rupture_load" in header
     if is_clamp == is_ramp:
         what = "both 'lifetime' and 'rupture_load'" if is_clamp else "neither 'lifetime' nor 'rupture_load'"
@@ -63,14 +49,7 @@ def read_csv_events(path, *, m=None, tau_L=None) -> EventData:
             if default is not None:
                 return default
             raise InputError(f"{path}: line {lineno}: column '{name}' is empty")
-        try:
-            x = float(v)
-        except ValueError:
-            shown = v if len(v) <= 40 else v[:37] + "..."
-            raise InputError(f"{path}: line {lineno}: column '{name}' value {shown!r} is not a number") from None
-        if not math.isfinite(x):
-            raise InputError(f"{path}: line {lineno}: column '{name}' value {v!r} is not finite")
-        return x
+        return finite_number(v, f"{path}: line {lineno}: column '{name}' value")
 
     def flag(r, name, lineno):
         x = cell(r, name, lineno, default=0.0)

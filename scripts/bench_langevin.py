@@ -117,6 +117,15 @@ def base_overdamped(ycoord, c, q0, b, beta, dt, n, n_max, seed):
     return out, cens, steps
 
 
+@nb.njit(inline="always")
+def _ended(out, cens, i, k, dt, hit):
+    """Trajectory i of an inertial baseline ended after k steps: absorbed (hit) or censored
+    at n_max; records its time and flag, returns k (its steps)."""
+    out[i] = k * dt
+    cens[i] = 0 if hit else 1
+    return k
+
+
 @nb.njit(cache=True)
 def base_underdamped(c, x0, b, beta, eps, dt, n, n_max, theta, seed):
     """Guarded BAOAB (the steps of steppers/underdamped.py), absorbed at x <= b."""
@@ -148,9 +157,7 @@ def base_underdamped(c, x0, b, beta, eps, dt, n, n_max, theta, seed):
             k += 1
             if x <= b or k >= n_max:
                 break
-        out[i] = k * dt
-        cens[i] = 0 if x <= b else 1
-        steps += k
+        steps += _ended(out, cens, i, k, dt, x <= b)
     return out, cens, steps
 
 
@@ -194,9 +201,7 @@ def base_contact(c, e, x0, b, beta, eps, dt, n, n_max, theta, seed):
             k += 1
             if x <= b or k >= n_max:
                 break
-        out[i] = k * dt
-        cens[i] = 0 if x <= b else 1
-        steps += k
+        steps += _ended(out, cens, i, k, dt, x <= b)
     return out, cens, steps
 
 

@@ -21,21 +21,13 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from noisecontact.contact import Cone, FlatPunch, Sphere
 from noisecontact.rates.contact_mfpt import (DIRECT_SLIDE_LIMIT, LocalV, contact_log_mfpt_local,
                                              contact_overdamped_log_mfpt, reduced_V)
 from noisecontact.rates.mfpt import contact_log_mfpt
 
-pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
+from _near_pc_loads import GEOMS, Q, S
 
-GEOMS = {
-    "sphere": Sphere(100e-6, 1e6, 0.04),
-    "flat": FlatPunch(50e-6, 1e6, 0.04),
-    "cone": Cone(10.0, 1e6, 0.04),
-}
-Q = np.array([1e-6, 1e-9, 1e-12, 1e-15, 2.0**-53])
-S = 1.0 - Q
-Q = 1.0 - S
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 
 
 def beta_for(ls, s, B):

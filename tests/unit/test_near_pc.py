@@ -29,23 +29,14 @@ import pytest
 from scipy import integrate
 
 from noisecontact.cli import main
-from noisecontact.contact import Cone, FlatPunch, Sphere
 from noisecontact.methods import get_method
 from noisecontact.rates.kramers import kramers_log_rate
 from noisecontact.rates.mfpt import contact_log_mfpt
 from noisecontact.testing import build_config, config_yaml
 
-pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
+from _near_pc_loads import GEOMS, Q, S
 
-GEOMS = {
-    "sphere": Sphere(100e-6, 1e6, 0.04),
-    "flat": FlatPunch(50e-6, 1e6, 0.04),
-    "cone": Cone(10.0, 1e6, 0.04),
-}
-# 1 - P/Pc down to the smallest a float load allows (2^-53: the float below 1)
-Q = np.array([1e-6, 1e-9, 1e-12, 1e-15, 2.0**-53])
-S = 1.0 - Q
-Q = 1.0 - S  # the loads' exact distances to Pc (1 - 1e-15 is not exactly 1e-15 away)
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 
 
 def setup_of(geometry):

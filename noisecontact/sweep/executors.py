@@ -20,6 +20,8 @@ import signal
 import traceback
 from multiprocessing.connection import wait
 
+from ..indexed import IndexedTask
+
 
 class SerialPool:
     """Runs work units in this process, in order."""
@@ -156,7 +158,7 @@ class ProcessPool:
         items = list(iterable)
         tagged = list(enumerate(items))
         out = [None] * len(items)
-        for i, v in self.imap_unordered(_Tagged(fn), tagged):
+        for i, v in self.imap_unordered(IndexedTask(fn), tagged):
             out[i] = v
         return out
 
@@ -188,15 +190,6 @@ class ProcessPool:
     def __exit__(self, *exc):
         self.terminate()
         return False
-
-
-class _Tagged:
-    def __init__(self, fn):
-        self.fn = fn
-
-    def __call__(self, item):
-        i, x = item
-        return i, self.fn(x)
 
 
 class LazyPool:

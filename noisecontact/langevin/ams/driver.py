@@ -14,6 +14,7 @@ import numpy as np
 from scipy import stats
 
 from ... import rowstate, streams
+from ...indexed import IndexedTask
 from .. import rng
 from ..models import LangevinProblem, build_problem, choose_dt
 from ..steppers.lanes import UNBOUNDED
@@ -173,24 +174,13 @@ def _pool_workers(pool) -> int:
     return max(1, int(getattr(pool, "workers", 1)))
 
 
-class _IndexedTask:
-    """fn(x) with its task index (a picklable wrapper for `imap_unordered`)."""
-
-    def __init__(self, fn):
-        self.fn = fn
-
-    def __call__(self, item):
-        i, x = item
-        return i, self.fn(x)
-
-
 def _pool_results(pool, tasks):
     """(task, result) pairs as the pool finishes them (in task order with `.map` only)."""
     unordered = getattr(pool, "imap_unordered", None)
     if unordered is None:
         yield from zip(tasks, pool.map(_replicas_task, tasks))
         return
-    for i, part in unordered(_IndexedTask(_replicas_task), list(enumerate(tasks))):
+    for i, part in unordered(IndexedTask(_replicas_task), list(enumerate(tasks))):
         yield tasks[i], part
 
 

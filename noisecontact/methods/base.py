@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from ..errors import InputError
 from ..rows import TaskRows
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -84,3 +85,59 @@ def stack_row_values(per_row: list[dict], names, *, ints=(), strings=()) -> dict
         else:
             out[name] = np.array(vals, dtype=float)
     return out
+
+
+def fill_value(dtype: np.dtype):
+    """The value of a column's row that no result fills: NaN (float, complex), b"" (text), 0."""
+    if dtype.kind == "f":
+        return np.nan
+    if dtype.kind == "c":
+        return complex(np.nan, np.nan)
+    if dtype.kind == "S":
+        return b""
+    return 0
+
+
+def merge_column_dtype(dtypes, what: str) -> np.dtype:
+    """The dtype a column gets from the dtypes of its pieces (max width for strings)."""
+    dtypes = list(dtypes)
+    kinds = {d.kind for d in dtypes}
+    if kinds == {"S"}:
+        return np.dtype(f"S{max(d.itemsize for d in dtypes)}")
+    if "S" in kinds:
+        raise InputError(f"{what}: mixes text and numbers across rows")
+    return np.result_type(*dtypes)
+
+
+def stitch_results(n: int, parts, what: str = "") -> MethodResult:
+    """Results of subsets of n rows -> one result in row order.  parts: [(rows, result)] with
+    rows a boolean mask or the indices of the subset's rows and result a MethodResult, or
+    None for a subset without one (its rows get `fill_value`s and no ragged entry).  Each
+    column (every name any part has, text read as bytes) takes `merge_column_dtype`'s type
+    (`what` names the method in its error); ragged data go per row (None where missing);
+    warnings once each, in order.  The one stitch of `methods.dispatch.run_method` (groups
+    of a damping axis) and `sweep.run.run_rows_isolated` (rows run one by one)."""
+    ok = [(np.flatnonzero(sel) if np.asarray(sel).dtype == bool else np.asarray(sel, dtype=np.int64), r)
+          for sel, r in parts if r is not None]
+    names: list = []
+    for _idx, r in ok:
+        names.extend(k for k in r.columns if k not in names)
+    columns = {}
+    for name in names:
+        have = [(idx, np.asarray(r.columns[name])) for idx, r in ok if name in r.columns]
+        have = [(idx, v.astype("S") if v.dtype.kind == "U" else v) for idx, v in have]
+        dtype = merge_column_dtype([v.dtype for _, v in have], f"{what}.{name}")
+        full = np.full(n, fill_value(dtype), dtype=dtype)
+        for idx, v in have:
+            full[idx] = v
+        columns[name] = full
+    ragged: dict = {}
+    for idx, r in ok:
+        for name, per_row in r.ragged.items():
+            lst = ragged.setdefault(name, [None] * n)
+            for k, item in zip(idx, per_row):
+                lst[int(k)] = item
+    warnings: list = []
+    for _idx, r in ok:
+        warnings.extend(w for w in r.warnings if w not in warnings)
+    return MethodResult(columns, ragged=ragged, warnings=warnings)

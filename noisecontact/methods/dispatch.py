@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..rows import TaskRows
-from .base import Method, MethodResult
+from .base import Method, MethodResult, stitch_results
 
 
 #: `--dry-run` prints a method's extra lines for at most this many tau_L values
@@ -53,36 +53,6 @@ def grid_columns(rows: TaskRows) -> dict:
     return out
 
 
-def _stitch(n: int, parts) -> MethodResult:
-    """Results of row groups [(selection, MethodResult)] -> one result in row order."""
-    columns: dict = {}
-    names = []
-    for _sel, r in parts:
-        names.extend(k for k in r.columns if k not in names)
-    for name in names:
-        have = [(sel, np.asarray(r.columns[name])) for sel, r in parts if name in r.columns]
-        dtypes = [v.dtype for _, v in have]
-        if all(d.kind == "S" for d in dtypes):
-            dtype = np.dtype(f"S{max(d.itemsize for d in dtypes)}")
-        else:
-            dtype = np.result_type(*dtypes)
-        fill = {"f": np.nan, "S": b""}.get(dtype.kind, 0)
-        full = np.full(n, fill, dtype=dtype)
-        for sel, v in have:
-            full[sel] = v
-        columns[name] = full
-    ragged: dict = {}
-    for sel, r in parts:
-        for name, per_row in r.ragged.items():
-            lst = ragged.setdefault(name, [None] * n)
-            for k, item in zip(np.flatnonzero(sel), per_row):
-                lst[int(k)] = item
-    warnings = []
-    for _sel, r in parts:
-        warnings.extend(w for w in r.warnings if w not in warnings)
-    return MethodResult(columns, ragged=ragged, warnings=warnings)
-
-
 def run_method(method: Method, config, rows: TaskRows) -> MethodResult:
     """method.run on `rows`, one call per tau_L of a damping axis, plus the grid columns."""
     groups = _groups(rows)
@@ -90,7 +60,7 @@ def run_method(method: Method, config, rows: TaskRows) -> MethodResult:
         result = method.run(config, rows)
     else:
         parts = [(sel, method.run(with_tau_L(config, tau), rows.take(sel))) for tau, sel in groups]
-        result = parts[0][1] if len(parts) == 1 else _stitch(len(rows), parts)
+        result = parts[0][1] if len(parts) == 1 else stitch_results(len(rows), parts, method.name)
     result.columns.update(grid_columns(rows))
     return result
 

@@ -244,6 +244,25 @@ class Journal:
             raise CorruptRecord("bad row index")
         return meta, npz
 
+    def checked_records(self, config_sha256: str, methods, n_rows: int):
+        """Every record file, verified (`load`) and checked against its sweep: its method one
+        of `methods`, its rows in [0, n_rows).  Yields (path, meta, npz, index, None), or
+        (path, None, None, None, CorruptRecord) for a record that fails.  The one reading of
+        a journal's records: the writer's resume (store/writer.py) and `journal_summary`."""
+        for path in self.record_paths():
+            try:
+                meta, npz = self.load(path, config_sha256)
+                method = meta["method"]
+                if method not in methods:
+                    raise CorruptRecord(f"unknown method {method!r}")
+                index = npz["index"]
+                if index.size and (index.min() < 0 or index.max() >= n_rows):
+                    raise CorruptRecord("rows outside the grid")
+            except CorruptRecord as exc:
+                yield path, None, None, None, exc
+                continue
+            yield path, meta, npz, index, None
+
     def quarantine(self, path: Path) -> Path:
         bad = path.with_name(path.name + ".corrupt")
         os.replace(path, bad)

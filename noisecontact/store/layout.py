@@ -47,6 +47,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import InputError
+from ..methods.base import fill_value, merge_column_dtype  # noqa: F401 - the store's column rules
 from ..rows import GRID_COLUMN_UNITS, NOISE_UNITS
 from .journal import fsync_dir
 
@@ -212,16 +213,6 @@ def column_units(name: str, units: dict, grid_attrs: dict) -> str:
     return GRID_COLUMN_UNITS.get(name, "")
 
 
-def fill_value(dtype: np.dtype):
-    if dtype.kind == "f":
-        return np.nan
-    if dtype.kind == "c":
-        return complex(np.nan, np.nan)
-    if dtype.kind == "S":
-        return b""
-    return 0
-
-
 def string_array(items) -> np.ndarray:
     return np.array([str(x) for x in items], dtype=h5py.string_dtype())
 
@@ -354,17 +345,6 @@ class MethodData:
     columns: dict  # column -> full-length 1-D array
     done: np.ndarray  # uint8, full length
     warnings: list
-
-
-def merge_column_dtype(dtypes, what: str) -> np.dtype:
-    """The dtype a column gets from the dtypes of its pieces (max width for strings)."""
-    dtypes = list(dtypes)
-    kinds = {d.kind for d in dtypes}
-    if kinds == {"S"}:
-        return np.dtype(f"S{max(d.itemsize for d in dtypes)}")
-    if "S" in kinds:
-        raise InputError(f"{what}: mixes text and numbers across rows")
-    return np.result_type(*dtypes)
 
 
 def write_results(path, *, attrs: dict, grid: dict, grid_attrs: dict, constants: dict,

@@ -291,7 +291,7 @@ def journal_summary(path) -> dict | None:
     exists.  None if there is no journal.  Returns the header (methods, n_rows, n_owned,
     seed, config_sha256, created, shard), rows committed per method and the records that
     failed verification."""
-    from .journal import CorruptRecord, Journal
+    from .journal import Journal
 
     path = Path(path)
     root = path if path.name.endswith(".partial.d") and path.is_dir() else journal_path(path)
@@ -304,18 +304,12 @@ def journal_summary(path) -> dict | None:
     methods = [str(m) for m in header.get("methods", [])]
     done = {m: np.zeros(n_rows, dtype=bool) for m in methods}
     records, bad = 0, []
-    for rec in j.record_paths():
-        try:
-            meta, npz = j.load(rec, sha)
-            with npz:
-                index = npz["index"]
-            m = meta["method"]
-            if m not in done or (index.size and (index.min() < 0 or index.max() >= n_rows)):
-                raise CorruptRecord("rows or method outside this sweep")
-        except CorruptRecord as exc:
+    for rec, meta, npz, index, exc in j.checked_records(sha, methods, n_rows):
+        if exc is not None:
             bad.append(f"{rec.name}: {exc}")
             continue
-        done[m][index] = True
+        npz.close()
+        done[meta["method"]][index] = True
         records += 1
     return {"journal": root, "header": header, "n_rows": n_rows, "methods": methods,
             "rows_done": {m: int(d.sum()) for m, d in done.items()}, "records": records, "corrupt": bad}

@@ -131,20 +131,14 @@ class ResultsWriter:
     def _load_journal(self) -> None:
         j = self.journal
         j.clean_temporaries()
-        for path in j.record_paths():
-            try:
-                meta, npz = j.load(path, self.config.sha256)
+        for path, meta, npz, index, exc in j.checked_records(self.config.sha256, self.methods, self.n_rows):
+            if exc is None:
                 method = meta["method"]
-                if method not in self.methods:
-                    raise CorruptRecord(f"unknown method {method!r}")
-                index = npz["index"]
-                if index.size and (index.min() < 0 or index.max() >= self.n_rows):
-                    raise CorruptRecord("rows outside the grid")
                 if not self.owned[index].all():
-                    raise CorruptRecord("rows outside this shard")
-                if self._done[method][index].any() or np.unique(index).size != index.size:
-                    raise CorruptRecord("rows already committed by another record")
-            except CorruptRecord as exc:
+                    exc = CorruptRecord("rows outside this shard")
+                elif self._done[method][index].any() or np.unique(index).size != index.size:
+                    exc = CorruptRecord("rows already committed by another record")
+            if exc is not None:
                 bad = j.quarantine(path)
                 self._notes.append(f"discarded journal record {path.name}: {exc}; moved to {bad.name}, "
                                    "its rows are recomputed")

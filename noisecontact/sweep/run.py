@@ -22,11 +22,11 @@ import numpy as np
 from .. import rowstate
 from ..errors import InputError, Interrupted, RunError
 from ..methods import MethodResult, get_method
+from ..methods.base import stitch_results
 from ..methods.dispatch import grid_columns, method_cost, run_method
 from ..store import ResultsWriter, has_partial, journal_path, open_results_file, partial_path
 from ..store import Journal
-from ..store.layout import (STATUS_ERROR, STATUS_OK, check_output_path, disk_error, fill_value, merge_column_dtype,
-                             not_ours)
+from ..store.layout import STATUS_ERROR, STATUS_OK, check_output_path, disk_error, not_ours
 from .executors import LazyPool, default_workers, make_pool
 from .progress import Progress, unit_costs
 from .shard import assignment_sha256, shard_rows
@@ -105,31 +105,19 @@ def run_rows_isolated(method, config, rows) -> MethodResult:
     for j in range(len(rows)):
         one = rows.take([j])
         try:
-            parts.append(run_method(method, config, one))
+            parts.append(([j], run_method(method, config, one)))
             errors.append(None)
         except Exception as exc:  # noqa: BLE001 - recorded in the row (status = error)
             if not is_row_failure(exc):
                 raise
-            parts.append(None)
+            parts.append(([j], None))
             errors.append(_error_text(exc))
             warnings.append(f"{method.name}: row {int(one.index[0])} (P/Pc = {float(one.reduced_load[0]):.6g}, "
                             f"K = {float(one.K[0]):.6g} m^2/s^3) failed: {errors[-1]}; stored with status = error")
-    ok = [p for p in parts if p is not None]
-    columns = {}
-    for name in (ok[0].columns if ok else {}):
-        pieces = [np.asarray(p.columns[name]) for p in ok]
-        pieces = [x.astype("S") if x.dtype.kind == "U" else x for x in pieces]
-        dtype = merge_column_dtype([x.dtype for x in pieces], f"{method.name}.{name}")
-        col = np.full(len(rows), fill_value(dtype), dtype=dtype)
-        col[[j for j, p in enumerate(parts) if p is not None]] = np.concatenate(pieces).astype(dtype)
-        columns[name] = col
-    ragged = {}
-    for name in (ok[0].ragged if ok else {}):
-        ragged[name] = [None if p is None else p.ragged[name][0] for p in parts]
-    for p in ok:
-        warnings.extend(w for w in p.warnings if w not in warnings)
-    columns.update(grid_columns(rows))  # a failed row still knows where it sits in the grid
-    return _with_status(MethodResult(columns, ragged=ragged, warnings=warnings), errors)
+    result = stitch_results(len(rows), parts, method.name)
+    result.warnings = warnings + [w for w in result.warnings if w not in warnings]
+    result.columns.update(grid_columns(rows))  # a failed row still knows where it sits in the grid
+    return _with_status(result, errors)
 
 
 def failure_message(exc: BaseException, committed: int, n_target, journal) -> str:

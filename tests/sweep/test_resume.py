@@ -12,7 +12,7 @@ from noisecontact.errors import InputError
 from noisecontact.methods import get_method
 from noisecontact.store import journal_path, read_results
 from noisecontact.sweep.executors import SerialPool
-from noisecontact.sweep.run import _run_unit, open_writer, run_sweep
+from noisecontact.sweep.run import open_writer, run_rows_isolated, run_sweep
 from noisecontact.sweep.shard import ShardSpec
 from noisecontact.sweep.tasks import work_units
 
@@ -21,14 +21,18 @@ def _sweep(cfg, out, **kw):
     return run_sweep(cfg, out, pool=SerialPool(), quiet=True, handle_signals=False, **kw)
 
 
+def _compute(cfg, unit):
+    """A work unit's result through the public path a worker takes (`run_rows_isolated`)."""
+    return run_rows_isolated(get_method(unit.method), cfg, cfg.grid().take(unit.index))
+
+
 def _half_done(cfg, out, fraction=0.5, **kw):
     """Commit about `fraction` of the work units, as a killed run would leave them."""
     methods = [get_method(m) for m in cfg.methods]
     w = open_writer(out, cfg, cfg.grid(), methods, **kw)
     units = [u for m in methods for u in work_units(m, w.todo(m.name), 3)]
     for u in units[: int(len(units) * fraction)]:
-        _, res = _run_unit((cfg, u))
-        w.commit(u.method, u.index, res)
+        w.commit(u.method, u.index, _compute(cfg, u))
     w.close()  # as the death of the process would: the journal lock is released
     return w
 
@@ -51,8 +55,9 @@ def test_resume_completes_identically_and_recomputes_only_missing(tmp_path, cfg,
     computed = []
     import noisecontact.sweep.run as runmod
 
-    real = runmod._run_unit
-    monkeypatch.setattr(runmod, "_run_unit", lambda a: (computed.append((a[1].method, a[1].index)), real(a))[1])
+    real = runmod.run_rows_isolated  # what each work unit runs (a serial pool: in this process)
+    monkeypatch.setattr(runmod, "run_rows_isolated",
+                        lambda m, c, rows: (computed.append((m.name, np.asarray(rows.index))), real(m, c, rows))[1])
     _sweep(cfg, out, resume=True)
     for method, index in computed:  # only rows that were not committed were recomputed
         assert not done_before[method][index].any()
@@ -186,7 +191,7 @@ def test_existing_output_refused_before_any_work(tmp_path):
 def test_writer_refuses_double_commit_and_foreign_rows(tmp_path, cfg):
     w = _half_done(cfg, tmp_path / "o.h5", fraction=0, shard=ShardSpec(0, 2))
     u = work_units(get_method("kramers"), w.todo("kramers"))[0]
-    _, res = _run_unit((cfg, u))
+    res = _compute(cfg, u)
     w.commit("kramers", u.index, res)
     with pytest.raises(ValueError, match="twice"):
         w.commit("kramers", u.index, res)

@@ -153,8 +153,9 @@ def run_rolling_langevin(config, rows) -> MethodResult:
         converged[j] = why == "target_rel_error"
         reason.append(why)
         if why != "target_rel_error":
-            warnings.append(f"rolling_langevin: max_steps reached before target_rel_error at some rows "
-                            f"(e.g. F/Fc = {s:.4g}, K = {rows.K[j]:.4g}); see stop_reason")
+            warnings.append(f"rolling_langevin: {why} reached before target_rel_error at some rows "
+                            f"(e.g. F/Fc = {s:.4g}, K = {rows.K[j]:.4g}); see stop_reason"
+                            + (" (a row stopped by max_wall_s is not reproducible)" if why == "max_wall_s" else ""))
     with np.errstate(divide="ignore", invalid="ignore"):
         log_v = np.where(out["velocity"] > 0, np.log(np.maximum(out["velocity"], 1e-300)), np.nan)
     if np.any(out["velocity"] <= 0):
@@ -207,12 +208,17 @@ def _rolling_row(rc, st, o, seed, rows, j, cols, log_v_exact):
         return (f"{steps_meas} measured steps of {W} walkers, rel. error {err / mean if mean > 0 else math.inf:.3g} "
                 f"(target {o.target_rel_error:g})")
 
+    def out_of_time():
+        return rc.elapsed >= o.max_wall_s
+
     if burn_left > 0 or (span == 0 and saved is None):
         while burn_left > 0:
             k = min(burn_left, o.chunk_steps)
             advance(x, v, state, k, h, st.inertia_factor, eps, s, T)
             burn_left -= k
             if burn_left > 0:
+                if out_of_time():  # stopped in the burn-in: nothing measured
+                    return math.nan, math.nan, 0, used + (burn - burn_left) * W, h, "max_wall_s"
                 rc.between(snap, progress)
         used += burn * W
         x_start = x.copy()
@@ -224,21 +230,28 @@ def _rolling_row(rc, st, o, seed, rows, j, cols, log_v_exact):
         todo = span
         rc.between(snap, progress)
     while True:
+        stopped = False
         while todo > 0:
             k = min(todo, o.chunk_steps)
             advance(x, v, state, k, h, st.inertia_factor, eps, s, T)
             todo -= k
             if todo > 0:
+                if out_of_time():  # stopped inside the span: measure what was run
+                    stopped = True
+                    break
                 rc.between(snap, progress)
-        used += span * W
-        steps_meas += span
+        used += (span - todo) * W
+        steps_meas += span - todo
         disp = x - x_start
         t_meas = steps_meas * h
         vel = disp / t_meas
         mean = float(np.mean(vel))
         err = float(np.std(vel, ddof=1) / math.sqrt(W))
-        if mean > 0 and err <= o.target_rel_error * mean:
+        if not stopped and mean > 0 and err <= o.target_rel_error * mean:
             why = "target_rel_error"
+            break
+        if stopped or out_of_time():
+            why = "max_wall_s"
             break
         remaining = (budget - used) // W
         if remaining <= 0:

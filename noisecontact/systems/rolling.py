@@ -53,13 +53,14 @@ class RollingLangevinOptions:
     max_steps: float = 4e9  # walker-steps per grid row
     burn_in: float = 20.0  # in relaxation times (see doc)
     chunk_steps: int = 20000
+    max_wall_s: float = math.inf  # wall-clock cap per row (s); a row stopped by it is not reproducible
 
 
 def parse_rolling_langevin_options(raw, path: str = "rolling_langevin") -> RollingLangevinOptions:
     if raw is None:
         return RollingLangevinOptions()
     check_keys(raw, path, {"walkers", "dt", "dt_fraction", "target_rel_error", "max_steps",
-                           "burn_in", "chunk_steps"})
+                           "burn_in", "chunk_steps", "max_wall_s"})
     d = RollingLangevinOptions()
     dt = raw.get("dt", "auto")
     return RollingLangevinOptions(
@@ -76,6 +77,8 @@ def parse_rolling_langevin_options(raw, path: str = "rolling_langevin") -> Rolli
                            high_open=False, unit="relaxation times"),
         chunk_steps=read_int(raw.get("chunk_steps", d.chunk_steps), join(path, "chunk_steps"),
                              low=10, high=10_000_000),
+        max_wall_s=(read_float(raw["max_wall_s"], join(path, "max_wall_s"), low=0, unit="s")
+                    if "max_wall_s" in raw else d.max_wall_s),
     )
 
 

@@ -125,3 +125,27 @@ def test_config_errors(rolling_yaml):
         parse_config(rolling_yaml(method="[kramers]"))
     with pytest.raises(ConfigError, match="sweep.noise"):  # a nearly deterministic slide
         parse_config(rolling_yaml(bias="reduced: [0.999]", noise="K: [1.0e-21]"))
+
+
+def test_max_wall_s_stops_a_row_and_says_so(rolling_cfg):
+    """rolling_langevin.max_wall_s, as langevin's: checked after every kernel call, the row
+    keeps what it measured and records stop_reason = max_wall_s.  A cap the first call
+    exceeds stops the burn-in (nothing measured: velocity NaN); with no burn-in and an
+    unreachable target the row stops inside its measurement with a finite velocity, within
+    a second of the cap (10 kernel calls of 2000 steps x 16 walkers are ~ms each)."""
+    def run(extra):
+        c = rolling_cfg(bias="reduced: [0.5]", noise="barrier_over_kT: [2.0]", method="[rolling_langevin]",
+                        extra="rolling_langevin: {walkers: 16, chunk_steps: 2000, " + extra + "}\n")
+        return get_method("rolling_langevin").run(c, c.grid())
+
+    col = run("max_wall_s: 1.0e-9").columns
+    assert col["stop_reason"][0] == b"max_wall_s" and col["converged"][0] == 0
+    assert math.isnan(col["velocity"][0]) and col["sim_time"][0] == 0
+    r = run("max_wall_s: 0.3, burn_in: 0, target_rel_error: 1.0e-4")
+    col = r.columns
+    assert col["stop_reason"][0] == b"max_wall_s" and col["converged"][0] == 0
+    assert np.isfinite(col["velocity"][0]) and col["sim_time"][0] > 0
+    assert 0.3 <= col["wall_time"][0] < 1.3
+    assert any("max_wall_s reached" in w and "not reproducible" in w for w in r.warnings)
+    with pytest.raises(ConfigError, match="rolling_langevin.max_wall_s"):
+        rolling_cfg(method="[rolling_langevin]", extra="rolling_langevin: {max_wall_s: 0}\n")

@@ -100,7 +100,7 @@ def _run_ramp_row(rc, setup, opts, seed, row_index, s0, K, loading_rate) -> dict
     model_name = "underdamped" if ud else "contact" if contact else "overdamped"
     scheme = 1 if opts.scheme == "heun" else 0
     out_t, out_s, out_c = np.empty(n), np.empty(n), np.empty(n, dtype=np.uint8)
-    budget = rc.chunk_budget(RAMP_KERNEL_STEPS_PER_S)
+    budget = rc.chunk_budget(RAMP_STEPS_PER_CPU_S[opts.model])
     # state at the last batch boundary: (pulls done, steps, next batch); and the batch in flight
     done = (0, 0, 0)
     fly = None  # (lo, hi, state, lanes, steps so far)
@@ -203,9 +203,13 @@ def _call_budget(budget: int, seconds: float, target: float) -> int:
     return int(min(max(budget * f, 10_000), 1 << 40))
 
 
-#: ramp kernel speed the first kernel call's budget assumes (trajectory-steps per s; the
-#: budget then follows the measured time of each call)
-RAMP_KERNEL_STEPS_PER_S = 5e7
+#: ramp kernel speed of each model (trajectory-steps per CPU-s, one thread): the vectorised
+#: sweep + rare pass of steppers/ramp.py, scripts/bench_ramp.py --quick on the quiet machine
+#: (docs/benchmarks/bench_ramp.json of 2026-12-21, JKR sphere: 90.7, 72.4, 90.6 and 43.0 M;
+#: they were all taken as 5e7).  The first kernel call's budget assumes it (the budget then
+#: follows the measured time of each call; results never depend on it), and so does the
+#: dry-run cost of `langevin` under a ramp (methods/ramp.py)
+RAMP_STEPS_PER_CPU_S = {"overdamped": 9.0e7, "contact_overdamped": 7.2e7, "underdamped": 9.0e7, "contact": 4.3e7}
 
 
 def ramp_steps_estimate(setup, opts, s0: float, K: float, loading_rate: float) -> float:

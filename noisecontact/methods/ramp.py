@@ -332,23 +332,17 @@ def run_ramp_langevin(config, rows) -> MethodResult:
 
 
 def ramp_langevin_cost(config, rows):
-    """CPU-s per row: the pulls' steps if every pull reached Pc (an upper bound) at the kernel's
-    measured speed (RAMP_STEPS_PER_CPU_S)."""
-    from ..langevin.ramp import ramp_steps_estimate
+    """CPU-s per row: the pulls' steps if every pull reached Pc (an upper bound) at the model's
+    measured ramp kernel speed (langevin.ramp.RAMP_STEPS_PER_CPU_S)."""
+    from ..langevin.ramp import RAMP_STEPS_PER_CPU_S, ramp_steps_estimate
 
     opts = config.section("langevin")
+    speed = RAMP_STEPS_PER_CPU_S.get(opts.model, min(RAMP_STEPS_PER_CPU_S.values()))
     out = np.empty(len(rows))
     for j in range(len(rows)):
         try:
             out[j] = ramp_steps_estimate(config.setup, opts, float(rows.reduced_load[j]), float(rows.K[j]),
-                                         float(rows.loading_rate[j])) / RAMP_STEPS_PER_CPU_S
+                                         float(rows.loading_rate[j])) / speed
         except Exception:  # noqa: BLE001 - a cost estimate must never fail a dry run
             out[j] = 1.0
     return out
-
-
-#: ramp kernel speed (trajectory-steps per CPU-s): the vectorised sweep + rare pass of
-#: steppers/ramp.py, 49-71 M steps/CPU-s overdamped (sphere, cone), 44 underdamped, 15 with the
-#: flat punch's wall (measured beside the earlier one-lane-at-a-time kernels, 13-38, on the
-#: shared 2-core machine at load ~10, A/B in one process)
-RAMP_STEPS_PER_CPU_S = 5.0e7

@@ -213,17 +213,37 @@ def fig2_grid_rows(cfg, grid="full"):
     return rows.take(np.flatnonzero(keep))
 
 
+def fig2_solver_key(cfg) -> str:
+    """What a cached fig. 2 solve depends on beyond its row and resolution: the config (its
+    sha256) and the solver's source, i.e. every module the exact solver can reach
+    (noisecontact/rates/ and contact/, errors.py, rows.py: the layering rule for rates/,
+    tests/test_layering.py) and the package version.  16 hex digits of their sha256."""
+    import hashlib
+
+    import noisecontact
+
+    pkg = Path(noisecontact.__file__).resolve().parent
+    files = sorted([*pkg.joinpath("rates").rglob("*.py"), *pkg.joinpath("contact").rglob("*.py"),
+                    pkg / "errors.py", pkg / "rows.py"])
+    h = hashlib.sha256(f"{noisecontact.__version__}\n{cfg.sha256}\n".encode())
+    for f in files:
+        h.update(f.relative_to(pkg).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
 def fig2_cached_exact(cfg, rows, resolution, cache=None):
     """contact_underdamped_rates row by row; with `cache` (a directory) each row's result is
-    stored as JSON (key: grid row index and resolution) and read back on a rerun, so a long
-    run can be resumed or filled by several processes."""
+    stored as JSON (key: grid row index, resolution and `fig2_solver_key`, so a changed
+    solver or config never reads a stale result) and read back on a rerun, so a long run
+    can be resumed or filled by several processes."""
     from noisecontact.rates.underdamped_mfpt import contact_underdamped_rates
 
     keys = ("log_rate", "rate_error_estimate", "damping_ratio")
     out = {k: np.full(len(rows), np.nan) for k in keys}
     cpu = 0.0
+    tag = None if cache is None else fig2_solver_key(cfg)
     for j in range(len(rows)):
-        f = None if cache is None else Path(cache) / f"row{int(rows.index[j])}_res{resolution:g}.json"
+        f = None if cache is None else Path(cache) / f"row{int(rows.index[j])}_res{resolution:g}_{tag}.json"
         if f is not None and f.exists():
             d = json.loads(f.read_text())
         else:

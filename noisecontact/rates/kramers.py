@@ -26,6 +26,12 @@ from .common import contact_scales
 STRONG_FRICTION_LIMIT = 0.3
 
 
+#: at Pc (a load that rounds to it: ramp_exact asks up to 1 - P/Pc = 2^-53) the curvatures
+#: vanish, omega_1 omega_2 = 0 and so does eq. 2's prefactor: its log-rate is -inf there, by
+#: the formula, not a floating-point accident (so divide-by-zero is not warned about)
+_AT_PC = dict(divide="ignore")
+
+
 def log_tst_rate(setup, rows, du, beta, k2):
     """log of the transition-state rate nu_TST = sqrt(kT/(2 pi m)) / Z_well * e^{-dU/kT}."""
     ls = setup.landscape
@@ -35,21 +41,26 @@ def log_tst_rate(setup, rows, du, beta, k2):
         log_z = np.log(kT / F2)
     else:
         k2_si = k2 * ls.energy_scale / ls.length_scale**2
-        log_z = 0.5 * np.log(2 * math.pi * kT / k2_si)
+        with np.errstate(**_AT_PC):  # k2 = 0 at Pc: Z_well infinite, log-rate -inf
+            log_z = 0.5 * np.log(2 * math.pi * kT / k2_si)
     return 0.5 * np.log(kT / (2 * math.pi * setup.m)) - log_z - beta * du
 
 
 def strong_friction_log_rate(setup, rows, du, beta, k2, damping_ratio):
     """log of eq. 2/6: (omega_b tau_L) * nu_TST; du, beta, k2 and damping_ratio = omega_b
-    tau_L as `rates.common.contact_scales` gives them."""
-    return np.log(damping_ratio) + log_tst_rate(setup, rows, du, beta, k2)
+    tau_L as `rates.common.contact_scales` gives them (-inf at Pc, where omega_b = 0)."""
+    with np.errstate(**_AT_PC):
+        log_r = np.log(damping_ratio)
+    return log_r + log_tst_rate(setup, rows, du, beta, k2)
 
 
 def moderate_friction_log_rate(setup, rows, du, beta, k2, damping_ratio):
-    """log of Kramers' spatial-diffusion rate kappa * nu_TST (see module doc)."""
+    """log of Kramers' spatial-diffusion rate kappa * nu_TST (see module doc; -inf at Pc)."""
     r = damping_ratio
     kappa = r / (np.sqrt(0.25 + r * r) + 0.5)  # = sqrt(1/4 + r^2) - 1/2 over r, cancellation-free
-    return np.log(kappa) + log_tst_rate(setup, rows, du, beta, k2)
+    with np.errstate(**_AT_PC):
+        log_kappa = np.log(kappa)
+    return log_kappa + log_tst_rate(setup, rows, du, beta, k2)
 
 
 def kramers_log_rate(setup, s, K) -> np.ndarray:

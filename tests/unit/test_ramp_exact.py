@@ -13,6 +13,10 @@ from noisecontact.errors import ConfigError
 from noisecontact.methods.ramp import rate_log_function, run_ramp_exact
 from noisecontact.testing import config_yaml, ramp_yaml
 
+# no RuntimeWarning anywhere: with ramp.rate_method = kramers the rate is asked at loads that round
+# to Pc (1 - P/Pc = 2^-53), where eq. 2's log-rate is -inf by the formula (it warned there)
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
+
 
 def reference_moments(lk_fn, s0: float, v, n: int = 2**14 + 1):
     """Independent quadrature of every row at once: composite Simpson on a uniform grid in x,

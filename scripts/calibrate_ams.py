@@ -18,8 +18,12 @@ the same stepper and dt at 0.3-1% error.  A calibrated error bar means:
 * reference-free: the spread of the estimates over runs equals the rms reported se
   (the ratio; its sampling error over M runs is ~1/sqrt(2 M), 11% at 40).
 
+The inertial `contact` cases above 8 kT_c (`ct20`, `ct40`) have no reference at all (no
+exact solver, brute force out of reach): for them only the reference-free statistics are
+computed, and the table says "none (spread only)".
+
 Usage:
-    python scripts/calibrate_ams.py [--runs M] [--workers 2] [--only NAME,...] [--target T]
+    python scripts/calibrate_ams.py [--runs M] [--first-seed S] [--workers 2] [--only NAME,...] [--target T]
                                     [--json docs/calibration/calibrate_ams.json] [--table]
     python scripts/calibrate_ams.py --list          # the cases and their names
     python scripts/calibrate_ams.py --table-only    # the docs table from the JSON
@@ -58,8 +62,9 @@ DEFAULT_JSON = ROOT / "docs" / "calibration" / "calibrate_ams.json"
 OMEGA_TAU_PER_S = 1.1267e4
 
 
-def _case(name, model, bkt, target, tau_L=0.01, aextra="", runs=None):
-    return dict(name=name, model=model, bkt=bkt, target=target, tau_L=tau_L, aextra=aextra, runs=runs)
+def _case(name, model, bkt, target, tau_L=0.01, aextra="", runs=None, langevin=None):
+    return dict(name=name, model=model, bkt=bkt, target=target, tau_L=tau_L, aextra=aextra, runs=runs,
+                langevin=langevin or {})
 
 
 #: name -> case.  `target` None: --target (default 0.25) applies.
@@ -70,15 +75,24 @@ CASES = {c["name"]: c for c in [
     _case("od35", "overdamped", 35.0, 0.10),
     _case("od5", "overdamped", 5.0, 0.10),
     _case("od40", "overdamped", 40.0, 0.10),
+    # the time-step bias check at 40 kT: dt: auto's k dt 0.05 -> 0.025 (max_bias 0.005 -> 0.00125)
+    _case("od40_kdt0.025", "overdamped", 40.0, 0.10, langevin={"max_bias": 0.00125}),
     _case("cod15", "contact_overdamped", 15.0, 0.10),
+    _case("cod5", "contact_overdamped", 5.0, 0.10),
+    _case("cod25", "contact_overdamped", 25.0, 0.10),
+    _case("cod40", "contact_overdamped", 40.0, 0.10),
     _case("ud1_3.2", "underdamped", 3.2, 0.10, tau_L=1e-4),
     _case("ud1_3.2_t02", "underdamped", 3.2, 0.02, tau_L=1e-4),
     *[_case(f"ud{w}_{b:g}", "underdamped", float(b), None, tau_L=t, aextra="particles: 50, flux_cycles: 100")
-      for w, t in (("1", 1e-4), ("10", 1e-3), ("100", 1e-2)) for b in (10, 15, 20, 30)],
+      for w, t in (("1", 1e-4), ("10", 1e-3), ("100", 1e-2)) for b in (10, 15, 20, 30, 40)],
     _case("ud100_5", "underdamped", 5.0, 0.10, aextra="particles: 100, flux_cycles: 200"),
     _case("ud100_8", "underdamped", 8.0, 0.10, aextra="particles: 100, flux_cycles: 200"),
     _case("ct5", "contact", 5.0, 0.10),
     _case("ct8", "contact", 8.0, 0.10),
+    # no reference above ~10 kT_c (brute force is out of reach, no exact solver): the
+    # reference-free check only, the spread of the estimates over the reported se
+    _case("ct20", "contact", 20.0, 0.10),
+    _case("ct40", "contact", 40.0, 0.10),
 ]}
 
 
@@ -94,7 +108,8 @@ def calibration_config(case, target):
         noise = {"K": [2.0 * ls.length_scale * ls.energy_scale * du / (probe.setup.m * 1.2e-8 * bkt)]}
     return build_config(name="calibrate-ams", particle={"tau_L": case["tau_L"]}, load=[0.5], noise=noise,
                         method=["ams"], absorb_at=0.5,
-                        langevin={"model": model, "target_rel_error": target, "ci_level": 0.95},
+                        langevin={"model": model, "target_rel_error": target, "ci_level": 0.95,
+                                  **case.get("langevin", {})},
                         ams=Verbatim("{" + case["aextra"] + "}"))
 
 
@@ -109,6 +124,9 @@ def reference(case, cfg) -> tuple[float, float, str]:
     lopts = cfg.section("langevin")
     if lopts.model == "contact":
         from dataclasses import replace
+
+        if case["bkt"] not in REF_TARGET:
+            return None, 0.0, "none (spread only)"
 
         ref = replace(lopts, target_rel_error=REF_TARGET[case["bkt"]], max_steps=1e12)
         b = ensemble.run_langevin_row(setup, ref, 7, 0, float(rows.reduced_load[0]), float(rows.K[0]))
@@ -142,7 +160,17 @@ def rows_damping(cfg) -> float:
     return float(get_method("kramers").run(cfg, cfg.grid()).columns["damping_ratio"][0])
 
 
-def summarise(runs: list[dict], ref: float, level: float = 0.95) -> dict:
+def summarise(runs: list[dict], ref: float | None, level: float = 0.95) -> dict:
+    """The calibration statistics of `runs` against `ref`; with `ref` None (no reference)
+    only the reference-free ones (spread over se, floor, cost), the others None."""
+    if ref is None:
+        lr = np.array([r["log_rate"] for r in runs])
+        se = np.array([r["se"] for r in runs])
+        full = summarise(runs, float(np.mean(lr)), level)
+        keep = ("runs", "replicas", "spread_ratio", "floor_binds", "mean_se", "steps", "cpu_s")
+        return {k: (full[k] if k in keep else None) for k in full} | dict(
+            mean_log_rate=float(np.mean(lr)), mean_log_rate_se=float(np.std(lr, ddof=1) / math.sqrt(len(lr))),
+            max_abs_dev_over_se=float(np.max(np.abs(lr - np.mean(lr)) / se)))
     lr = np.array([r["log_rate"] for r in runs])
     se = np.array([r["se"] for r in runs])
     se_jk = np.array([r["se_jk"] for r in runs])
@@ -170,18 +198,33 @@ def load(path: Path) -> dict:
     return json.loads(path.read_text()) if path.exists() else {}
 
 
+_MODEL_ORDER = ("overdamped", "contact_overdamped", "underdamped", "contact")
+
+
+def _ordered(data: dict) -> list:
+    """The cases by model, friction (tau_L), barrier, then name (older dt first)."""
+    return sorted(data.items(), key=lambda kv: (_MODEL_ORDER.index(kv[1]["model"]), kv[1]["tau_L"],
+                                                kv[1]["bkt"], kv[0]))
+
+
 def table(data: dict) -> str:
     hdr = ("| case | model | omega_b tau_L | omega dt | dU/kT | target | runs | reference (rel. err.) | mean replicas | "
            "mean of runs - reference (z) | rms z | mean z | max abs z | beyond 3 se | sd(est.) / rms(se) | 95% CI coverage | KS p | floor binds | "
            "steps/run |")
     out = [hdr, "|" + "---|" * (hdr.count("|") - 1)]
-    for name, d in data.items():
+    for name, d in _ordered(data):
         s = d["summary"]
         dr = f"{d['damping_ratio']:.3g}" if d["model"] in ("underdamped", "contact") else "-"
-        zm = s["mean_dev"] / math.hypot(s["mean_dev_se"], d["reference_rel_error"])
         if d.get("partial"):
             name = f"{name} (interrupted)"
         od = f"{d['omega_dt']:.2g}" if d.get("omega_dt") else "-"
+        if d["reference"] is None:
+            out.append(f"| {name} | {d['model']} | {dr} | {od} | {d['bkt']:g} | {d['target']:g} | {s['runs']} | "
+                       f"{d['reference_kind']} | {s['replicas']:.1f} | - | - | - | "
+                       f"{s['max_abs_dev_over_se']:.2f} (from the mean) | - | {s['spread_ratio']:.2f} | - | - | "
+                       f"{s['floor_binds']:.2f} | {s['steps']:.2g} |")
+            continue
+        zm = s["mean_dev"] / math.hypot(s["mean_dev_se"], d["reference_rel_error"])
         out.append(f"| {name} | {d['model']} | {dr} | {od} | {d['bkt']:g} | {d['target']:g} | {s['runs']} | "
                    f"{d['reference_kind']} ({d['reference_rel_error']:.1g}) | {s['replicas']:.1f} | "
                    f"{s['mean_dev']:+.3f} +- {s['mean_dev_se']:.3f} ({zm:+.1f}) | {s['rms_z']:.2f} | {s['mean_z']:+.2f} | {s['max_abs_z']:.2f} | {s['beyond_3se']} | "
@@ -269,6 +312,8 @@ def _save(path: Path, n, case, target, cfg, ref, ref_err, kind, t0, runs, partia
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=40, help="runs (seeds) per case (default 40)")
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="seeds first-seed .. first-seed + runs - 1 (to extend a case: merge the runs lists)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", help="comma-separated case names (default: all)")
     ap.add_argument("--target", type=float, default=0.25, help="target_rel_error of the cases without one")
@@ -305,11 +350,16 @@ def main(argv=None):
             ref, ref_err, kind = reference(case, cfg)
             t0 = time.perf_counter()
             runs = []
-            for r in pool.map(one, [(case, target, s) for s in range(a.runs)]):
+            for r in pool.map(one, [(case, target, s) for s in range(a.first_seed, a.first_seed + a.runs)]):
                 runs.append(r)
                 if len(runs) < a.runs and len(runs) % 5 == 0 and len(runs) >= 10:
                     _save(a.json, n, case, target, cfg, ref, ref_err, kind, t0, runs, partial=True)
             s = _save(a.json, n, case, target, cfg, ref, ref_err, kind, t0, runs)
+            if ref is None:
+                print(f"{n}: no reference; spread/se {s['spread_ratio']:.2f} mean {s['mean_log_rate']:.4f} "
+                      f"+- {s['mean_log_rate_se']:.4f} replicas {s['replicas']:.1f} steps {s['steps']:.3g} "
+                      f"wall {time.perf_counter() - t0:.0f} s", flush=True)
+                continue
             print(f"{n}: rms z {s['rms_z']:.3f} (calibrated: {s['rms_z_expected']:.3f}) mean z {s['mean_z']:+.2f} "
                   f"max |z| {s['max_abs_z']:.2f} spread/se {s['spread_ratio']:.2f} cover {s['cover']:.3f} "
                   f"replicas {s['replicas']:.1f} steps {s['steps']:.3g} wall {time.perf_counter() - t0:.0f} s",

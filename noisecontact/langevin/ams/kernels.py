@@ -48,6 +48,13 @@ QMAX = od.QMAX
 #: factors of the underdamped step differently in the sweep and in the scalar code)
 EXACT_MATH = False
 
+#: the lane kernels and the event functions they call compile without numba's reference
+#: counting (`_nrt=False`; they allocate nothing: every array, scratch included, comes
+#: from `new_replica_lanes`).  With it, each array handed to an inlined helper (a sweep
+#: takes ~25) cost an atomic incref / decref pair per call: ~250 ns per sweep, ~90% of a
+#: 16-lane sweep's time under perf.  The arithmetic is the same, so are the bits.
+NO_NRT = False
+
 
 #: the projected score stays below 1 until the walker is actually absorbed
 _ZCAP = 0.999
@@ -125,7 +132,7 @@ def _move(fam, step, q, v, z, p):
     return xx, pp, False
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
 def _finish(fam, step, q, v, z, st, l, p):
     """One whole step of lane l's walker with the normal z already drawn: `_move`, then
     (family 0) the engine's exact reflection at a wall (Lepingle) and Brownian-bridge
@@ -158,6 +165,43 @@ def one_step(fam, step, q, v, st, p):
     return _finish(fam, step, q, v, z, st, 0, p)
 
 
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _carry(fam, q, p):
+    """What an inertial step needs at its start point q and computes at its end anyway
+    (first-same-as-last, as the brute-force kernels carry it): family 1 (f, k) = (-u'(x),
+    u''(x)) of `steppers.underdamped`'s BAOAB, family 2 `steppers.contact`'s point
+    (u', u'', sqrt(mu), 1/sqrt(mu)); zeros for family 0.  The same function of q as the
+    step's own evaluation, so carrying it changes no bit."""
+    if fam == 1:
+        f, k = ud.force(q, p.c[0], p.c[1], p.c[2], p.c[3], p.c[4], p.qmin)
+        return f, k, 0.0, 0.0
+    if fam == 2:
+        se = math.sqrt(p.eps)
+        f, k, s, rs, _ix = ct.point(max(q, p.qmin), p.c[0], p.c[1], p.c[2], p.c[3], p.c[4],
+                                    p.e[0], p.e[1], p.e[2], p.e[3], p.e[4], se, 1.0 / se)
+        return f, k, s, rs
+    return 0.0, 0.0, 0.0, 0.0
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _move_carried(fam, step, q, v, z, f, k, s, rs, p):
+    """`_move` from the carried values (f, k, s, rs) = `_carry(fam, q, p)`: returns
+    (q', v', near, f', k', s', rs') with the carry at q' (the same bits as `_move`)."""
+    if fam == 0:
+        qn, vn, near = _move(fam, step, q, v, z, p)
+        return qn, vn, near, 0.0, 0.0, 0.0, 0.0
+    c5, c3, c2, c1, cm = p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]
+    if fam == 1:
+        xn, vn, fn, kn = ud.step_fk(q, v, f, k, z, c5, c3, c2, c1, cm, p.qmin, p.hk, p.h2e, p.theta,
+                                    p.hh, p.cfr, p.sv, p.qw)
+        return xn, vn, False, fn, kn, 0.0, 0.0
+    e5, e3, e2, e1, em = p.e[0], p.e[1], p.e[2], p.e[3], p.e[4]
+    se = math.sqrt(p.eps)
+    xx, pp, fn, kn, sn, rsn, _act = ct.baoab(True, q, v, f, k, s, rs, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em,
+                                            se, 1.0 / se, p.qmin, p.hh, p.dt, p.theta, p.beta, p.qw)
+    return xx, pp, False, fn, kn, sn, rsn
+
+
 # ----------------------------------------------------------------------------------
 # replicas in lanes
 
@@ -168,9 +212,10 @@ FLUX, SIM, IDLE = 0, 1, 2
 #: otherwise hi becomes hz where sc <= re.  AMS: hi = the particle's running maximum,
 #: lo = z_A, re = -inf; flux run: hi = the largest double below z_1 while the walker has
 #: visited A since its last entry (else inf), lo = -inf, re = z_A; idle: hi = inf,
-#: lo = re = -inf.  lim: the lane's step limit.
-F_Q, F_V, F_HI, F_LO, F_RE, F_LIM = 0, 1, 2, 3, 4, 5
-N_LF = 6
+#: lo = re = -inf.  lim: the lane's step limit.  F_F .. F_RS: the inertial step's carry at
+#: q (`_carry`; the sweep keeps it, every other change of q recomputes it: `_set_carry`).
+F_Q, F_V, F_HI, F_LO, F_RE, F_LIM, F_F, F_K, F_S, F_RS = range(10)
+N_LF = 10
 #: rows of the sweep's results `sw` (the step it took and its score)
 W_Q, W_V, W_SC = 0, 1, 2
 N_SW = 3
@@ -203,7 +248,21 @@ def new_replica_lanes(L: int, n_slots: int, N: int, nc: int, cap: int):
         rq=np.empty((n_slots, N, cap)), rv=np.empty((n_slots, N, cap)), rs=np.empty((n_slots, N, cap)),
         ra=np.empty((n_slots, N, cap), dtype=np.int64), nrec=np.zeros((n_slots, N), dtype=np.int64),
         mx=np.zeros((n_slots, N)), surv=np.zeros((n_slots, N), dtype=np.int64),
-        ctl=np.zeros(N_CTL, dtype=np.int64))
+        ctl=np.zeros(N_CTL, dtype=np.int64),
+        # the lane kernels' scratch (allocated here: the kernels run without NRT, `NO_NRT`)
+        raw=np.empty(L, dtype=np.uint64), zz=np.empty(L), flag=np.zeros(L, dtype=np.uint8),
+        sw=np.zeros((N_SW, L)), srt=np.empty(N))
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _set_carry(l, fam, p, lf):
+    """Lane l's carry (`_carry`) at its walker's q, after anything but a plain sweep step."""
+    if fam != 0:
+        f, k, s, rs = _carry(fam, lf[F_Q, l], p)
+        lf[F_F, l] = f
+        lf[F_K, l] = k
+        lf[F_S, l] = s
+        lf[F_RS, l] = rs
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
@@ -220,7 +279,7 @@ def _start_particle(l, s, i, j, zA, lf, li, si, rq, rv, rs, ra):
     si[s, S_J] = j
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
 def _start_replica(l, fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl):
     """Lane l takes the next replica of the call (its stream: seeds[:, r]), or idles."""
     r = ctl[1]
@@ -254,7 +313,7 @@ def _start_replica(l, fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
     li[L_TT, l] = 0
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
 def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
            ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl):
     """A flagged lane (other than a plain AMS record, which `_record` takes): its exact
@@ -469,13 +528,16 @@ def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt, Le):
+def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt,
+                cf, ck, cs, crs, Le):
     """One sweep over lanes [0, Le): normals (`wz`), then step, score and flag in one
     vector loop.  A lane that is
     not flagged took a plain step (no event: the step is committed here); a flagged lane
     keeps its old walker for the event pass.  Literal fam, step and kind: the lane loop
     has no branch (selects only).  The per-lane arrays are rows of the kernel's own
-    (local) lane arrays, so that LLVM sees distinct allocations and vectorises."""
+    (local) lane arrays, so that LLVM sees distinct allocations and vectorises.  The
+    inertial families step from the carry (cf, ck, cs, crs: `_carry` at q) and leave the
+    carry at the new point (a flagged lane's event recomputes it: `_set_carry`)."""
     nslow = 0
     for l in range(Le):  # the normals (the generators fuse into one vector loop)
         r, z, slow = ziggurat_fast(st, l)
@@ -492,7 +554,15 @@ def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws,
         z = wz[l]
         q = fq[l]
         v = fv[l]
-        qn, vn, near = _move(fam, step, q, v, z, p)
+        if fam == 0:
+            qn, vn, near = _move(fam, step, q, v, z, p)
+        else:
+            qn, vn, near, fn, kn, sn, rsn = _move_carried(fam, step, q, v, z, cf[l], ck[l], cs[l], crs[l], p)
+            cf[l] = fn
+            ck[l] = kn
+            if fam == 2:
+                cs[l] = sn
+                crs[l] = rsn
         sc = _score(kind, qn, vn, p, q0, den)
         hi = fhi[l]
         c = cnt[l] + 1
@@ -511,7 +581,7 @@ def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws,
     return nflag
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=NO_NRT)
 def _compact(st, lf, li, Le):
     """Move the live lanes (not IDLE) among the first Le to the front (each with its
     generator, walker and slot); returns the new swept width max(live, 8)."""
@@ -529,7 +599,7 @@ def _compact(st, lf, li, Le):
     return max(j, min(8, Le))
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
 def _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl):
     """First call of a call sequence: every lane takes a replica (or idles)."""
     if ctl[0] == 0:
@@ -583,22 +653,16 @@ def _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
 # replica is done or `budget` lane-steps are spent.  The branch to the sweep of the row's
 # (step, score) is taken once per sweep, outside the lane loop.
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
 def lanes_overdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
-               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, budget):
+               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, raw, zz, flag, sw, srt, budget):
     """Family 0 (position score), step = 2 * model + scheme."""
     fam = 0
     L = st.shape[1]
     den = q0 - p.b
-    raw = np.empty(L, dtype=np.uint64)
-    zz = np.empty(L)
-    flag = np.zeros(L, dtype=np.uint8)
-    sw = np.zeros((N_SW, L))
-    srt = np.empty(N)
-    lf_s, li_s = lf, li  # the call sequence's lane state; the loop works on local copies
-    lf = lf_s.copy()
-    li = li_s.copy()
     _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+    for l in range(L):
+        _set_carry(l, fam, p, lf)
     Le = ctl[3]
     steps = 0
     work = 0
@@ -606,16 +670,16 @@ def lanes_overdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, 
     while ctl[2] > 0 and work < budget:
         if step == 1:
             nflag = _lane_sweep(0, 1, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         elif step == 3:
             nflag = _lane_sweep(0, 3, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         elif step == 0:
             nflag = _lane_sweep(0, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         else:
             nflag = _lane_sweep(0, 2, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         work += Le
         steps += ctl[2]
         if nflag == 0:
@@ -627,27 +691,19 @@ def lanes_overdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, 
         if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
             Le = _compact(st, lf, li, Le)
     ctl[3] = Le
-    lf_s[:] = lf
-    li_s[:] = li
     return steps
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
 def lanes_underdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
-               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, budget):
+               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, raw, zz, flag, sw, srt, budget):
     """Family 1, position or energy score."""
     fam = 1
     L = st.shape[1]
     den = q0 - p.b
-    raw = np.empty(L, dtype=np.uint64)
-    zz = np.empty(L)
-    flag = np.zeros(L, dtype=np.uint8)
-    sw = np.zeros((N_SW, L))
-    srt = np.empty(N)
-    lf_s, li_s = lf, li  # the call sequence's lane state; the loop works on local copies
-    lf = lf_s.copy()
-    li = li_s.copy()
     _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+    for l in range(L):
+        _set_carry(l, fam, p, lf)
     Le = ctl[3]
     steps = 0
     work = 0
@@ -655,42 +711,36 @@ def lanes_underdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st,
     while ctl[2] > 0 and work < budget:
         if kind == SCORE_POSITION:
             nflag = _lane_sweep(1, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         else:
             nflag = _lane_sweep(1, 0, SCORE_ENERGY_UNDERDAMPED, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         work += Le
         steps += ctl[2]
         if nflag == 0:
             continue
         for l in range(Le):
-            if flag[l] and not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
-                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
-                       ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
+            if flag[l]:
+                if not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
+                    _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
+                           ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
+                _set_carry(l, fam, p, lf)
         if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
             Le = _compact(st, lf, li, Le)
     ctl[3] = Le
-    lf_s[:] = lf
-    li_s[:] = li
     return steps
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
 def lanes_contact(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
-               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, budget):
+               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, raw, zz, flag, sw, srt, budget):
     """Family 2, projected, position or energy score."""
     fam = 2
     L = st.shape[1]
     den = q0 - p.b
-    raw = np.empty(L, dtype=np.uint64)
-    zz = np.empty(L)
-    flag = np.zeros(L, dtype=np.uint8)
-    sw = np.zeros((N_SW, L))
-    srt = np.empty(N)
-    lf_s, li_s = lf, li  # the call sequence's lane state; the loop works on local copies
-    lf = lf_s.copy()
-    li = li_s.copy()
     _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
+    for l in range(L):
+        _set_carry(l, fam, p, lf)
     Le = ctl[3]
     steps = 0
     work = 0
@@ -698,26 +748,26 @@ def lanes_contact(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf,
     while ctl[2] > 0 and work < budget:
         if kind == SCORE_PROJECTED:
             nflag = _lane_sweep(2, 0, SCORE_PROJECTED, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         elif kind == SCORE_POSITION:
             nflag = _lane_sweep(2, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         else:
             nflag = _lane_sweep(2, 0, SCORE_ENERGY_CONTACT, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], Le)
+                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
         work += Le
         steps += ctl[2]
         if nflag == 0:
             continue
         for l in range(Le):
-            if flag[l] and not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
-                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
-                       ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
+            if flag[l]:
+                if not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
+                    _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
+                           ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
+                _set_carry(l, fam, p, lf)
         if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
             Le = _compact(st, lf, li, Le)
     ctl[3] = Le
-    lf_s[:] = lf
-    li_s[:] = li
     return steps
 
 
@@ -739,4 +789,5 @@ def run_lanes(fam: int, step: int, p, q0: float, zA: float, z1: float, N: int, k
     return int(LANE_KERNELS[fam](int(step), p, float(q0), float(zA), float(z1), z1m, int(N), int(k),
                                  int(max_iter), seeds, lims, S["st"], S["lf"], S["li"], S["si"], S["sf"],
                                  S["ent_q"], S["ent_v"], S["rq"], S["rv"], S["rs"], S["ra"], S["nrec"],
-                                 S["mx"], S["surv"], fo, ao, ost, S["ctl"], np.int64(budget)))
+                                 S["mx"], S["surv"], fo, ao, ost, S["ctl"], S["raw"], S["zz"], S["flag"], S["sw"],
+                                 S["srt"], np.int64(budget)))

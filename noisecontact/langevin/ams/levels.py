@@ -14,6 +14,32 @@ from ..steppers import FASTMATH
 
 
 
+@nb.njit(inline="always")
+def _sift(a, i, n):
+    """Sift a[i] down the max-heap a[:n]."""
+    while True:
+        c = 2 * i + 1
+        if c >= n:
+            return
+        if c + 1 < n and a[c + 1] > a[c]:
+            c += 1
+        if a[c] <= a[i]:
+            return
+        a[i], a[c] = a[c], a[i]
+        i = c
+
+
+@nb.njit(inline="always")
+def _heapsort(a, n):
+    """Sort a[:n] ascending in place (no allocation: the AMS kernels run without NRT;
+    `ndarray.sort` allocates its work stack)."""
+    for i in range(n // 2 - 1, -1, -1):
+        _sift(a, i, n)
+    for e in range(n - 1, 0, -1):
+        a[0], a[e] = a[e], a[0]
+        _sift(a, 0, e)
+
+
 @nb.njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 def select_level(mx, k, srt, surv):
     """Level step on the running maxima mx (N,), killing at least k of them.
@@ -28,8 +54,10 @@ def select_level(mx, k, srt, surv):
             if mx[i] < Z:
                 Z = mx[i]
     else:
-        srt[:] = mx
-        srt.sort()
+        n = mx.shape[0]
+        for i in range(n):
+            srt[i] = mx[i]
+        _heapsort(srt, n)
         Z = srt[k - 1]
     ns = 0
     for i in range(mx.shape[0]):

@@ -141,8 +141,9 @@ def step(x, p, z, c, e, eps, xmin, hh, dt, theta, beta, xw):
     return x, p
 
 
-#: the point evaluation and Q polynomial under public names, for the ramp kernel (steppers/ramp.py)
-point, q_poly = _point, _q
+#: the point evaluation and Q polynomial under public names, for the ramp kernel (steppers/ramp.py);
+#: the BAOAB step from a carried point for the AMS lane kernel (langevin/ams/kernels.py)
+point, q_poly, baoab = _point, _q, _baoab
 
 #: rows of `fields` a chunked contact batch keeps per lane (x, p, f, k, s = sqrt(mu), 1/s)
 N_FIELDS = 6

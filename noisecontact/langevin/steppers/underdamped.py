@@ -178,3 +178,8 @@ def _step_fk(x, v, f, k, z, c5, c3, c2, c1, cm, xmin, hk, h2e, theta, hh, cfr, s
     f, k = _force(x, c5, c3, c2, c1, cm, xmin)
     v = v + hk * f / (1.0 + max(0.0, h2e * k - theta))  # B
     return x, v, f, k
+
+
+#: the force and the step from a carried force under public names, for the AMS lane
+#: kernel (langevin/ams/kernels.py: it carries (f, k) between steps as run_chunk does)
+force, step_fk = _force, _step_fk

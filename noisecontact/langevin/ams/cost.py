@@ -47,7 +47,13 @@ STEPS_PER_CPU_S = 1.1e7
 #: 2.17e7, contact_overdamped 2.53e7, underdamped at omega_b tau_L = 113 3.93e7, contact
 #: 1.68e7 (1.7x, 2.0x, 1.3x and 2.2x the scalar kernel's figures).  The moderate-friction
 #: underdamped figure was not remeasured and keeps its scalar-kernel value.
-AMS_STEPS_PER_CPU_S = {"overdamped": 2.17e7, "contact_overdamped": 2.53e7, "underdamped": (1.0e7, 3.93e7),
+#: The lane kernels without NRT refcounting (and the inertial force carried) then ran
+#: 2.19x (overdamped) and 2.24x (underdamped, weak friction) those speeds, measured side
+#: by side in one process on the same replicas (20 in 16 lanes, 12 kT, load ~5): the
+#: overdamped, contact_overdamped (the same kernel family) and weak-friction underdamped
+#: figures are the quiet ones times those ratios; moderate-friction underdamped and
+#: contact were not measured side by side and keep theirs (lower bounds).
+AMS_STEPS_PER_CPU_S = {"overdamped": 4.75e7, "contact_overdamped": 5.54e7, "underdamped": (1.0e7, 8.80e7),
                        "contact": 1.68e7}
 
 #: calibration (module docstring; fitted to the scripts/bench_ams_cost.py measurements in

@@ -149,7 +149,7 @@ SLIDE_DEPTH = 30.0  # kT below the barrier top where the grid may stop (determin
 X_MARGIN = 22.0  # kT above max(barrier, 0) where the x-domain ends (sphere, cone)
 W_MARGIN = 12.0  # kT of kinetic energy above the barrier energy at the grid's w edge
 EIGS_NCV = 6  # Krylov basis of the quasi-stationary eigenvalue (shift-invert on the MFPT's LU):
-# 7-10 back-substitutions instead of ARPACK's default 20-21, the same eigenvalue to ~1e-14
+# 7-10 back-substitutions instead of ARPACK's default 20-21, the same eigenvalue to <= 2e-13 in ln
 
 _SQRT2PI = math.sqrt(2.0 * math.pi)
 _GL_T, _GL_W = np.polynomial.legendre.leggauss(8)
@@ -1014,8 +1014,9 @@ def _energy_grid_adaptive(solve, ex: int, gr: float, wall: bool, keys, tolerance
 
     solve(nx, growth) -> (point, cells).  Returns {key: (value, estimate)} (log quantities)
     and the growth of the finest solve.  One halving adds the solve (nx, g/2), and (nx/2, g/2)
-    unless the growth part alone at g/2 still exceeds the tolerance (then the rule halves again
-    whatever the x part, as long as the last measured one was below it); the extrapolation then
+    unless the growth part alone at g/2 still exceeds the tolerance and the x part last measured
+    (at a coarser growth) is below half the tolerance (then the rule halves again without it);
+    the extrapolation then
     uses the levels g/2, g, 2g and the x change at g/2 (see `_energy_grid_extrapolation`).
     Points whose first estimate meets the tolerance,
     or whose x part alone exceeds it (halving the growth cannot meet it), keep the four
@@ -1030,14 +1031,17 @@ def _energy_grid_adaptive(solve, ex: int, gr: float, wall: bool, keys, tolerance
         if more and (ex // 2, g) not in pts:
             # after a halving the half-x solve serves only the extrapolation at the last growth
             # and the x part of the rule: where the growth part alone exceeds the tolerance and
-            # the x part last measured (at a coarser growth) is below it, the rule halves again
-            # without it, so it is solved only at the growth where the rule may stop (the same
-            # decisions unless the x part crosses the tolerance between two halvings; one solve
-            # fewer per intermediate halving)
+            # the x part last measured (at a coarser growth) is below half of it, the rule halves
+            # again without it (one solve fewer per intermediate halving).  The rule stops where
+            # the x part reaches the tolerance, and the x part can grow as the growth shrinks
+            # (the growth and x errors interact), so a stale x part at or above half the
+            # tolerance is not trusted: the half-x point is solved and the rule decides on the
+            # x part at this growth.  The decisions are the rule's unless the x part more than
+            # doubles between two halvings
             tol = math.log1p(tolerance)
             eg_only = {k: _energy_grid_parts(*(getattr(pts[ex, h][0], k) for h in (g, 2 * g, 4 * g)),
                                              math.nan, wall)[1] for k in keys}
-            if any(math.isfinite(v) and v > tol and x_part[k] < tol for k, v in eg_only.items()):
+            if any(math.isfinite(v) and v > tol and x_part[k] < 0.5 * tol for k, v in eg_only.items()):
                 g = 0.5 * g
                 pts[ex, g] = solve(ex, g)
                 continue

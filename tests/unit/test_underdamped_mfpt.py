@@ -316,7 +316,7 @@ def _adaptive_every_half_x(solve, ex, gr, wall, keys, tolerance, max_cells):
         parts = {k: U._energy_grid_parts(*(getattr(pts[n, h][0], k) for n, h in
                                            ((ex, g), (ex, 2 * g), (ex, 4 * g), (ex // 2, g))), wall) for k in keys}
         tol = math.log1p(tolerance)
-        need = [k for k, (_v, eg, exs) in parts.items() if eg + exs > tol and exs < tol]
+        need = [k for k, (_v, eg, exs) in parts.items() if math.isfinite(eg + exs) and eg + exs > tol and exs < tol]
         n1, n2 = pts[ex, g][1], pts[ex, 2 * g][1]
         if not need or n1 * n1 / n2 > max_cells:
             break
@@ -328,26 +328,32 @@ def _adaptive_every_half_x(solve, ex, gr, wall, keys, tolerance, max_cells):
 def test_energy_grid_adaptive_skips_only_unused_half_x_solves():
     # skipping the intermediate half-x solves changes no decision and no value: the same
     # final growth and the same (value, estimate) to the bit as the rule that solves them
-    # all, over growth-limited, x-limited, mixed and capped synthetic error models
+    # all, over growth-limited, x-limited, mixed and capped synthetic error models, and one
+    # whose x part rises as the growth shrinks (interaction -0.6 g / nx: the x part reaches the
+    # tolerance at g = 0.02 after 0.04; skipping on the x part measured at 0.04 halved on to
+    # 0.0025 in 9 solves where the rule stops at 0.02 in 6)
     from types import SimpleNamespace
 
-    def fake(a, p, b, q=2.0):
+    def fake(a, p, b, q=2.0, c=None):
+        c = 0.3 * a * b if c is None else c
         calls = []
 
         def solve(nx, g):
             calls.append((nx, g))
-            return SimpleNamespace(log_mfpt=1.0 + a * g**p + b * (30.0 / nx) ** q + 0.3 * a * b * g / nx), int(nx / g)
+            return SimpleNamespace(log_mfpt=1.0 + a * g**p + b * (30.0 / nx) ** q + c * g / nx), int(nx / g)
 
         return solve, calls
 
     skipped = 0
-    for a, p, b, cap in ((0.05, 1.2, 1e-4, 10**9), (0.2, 0.9, 2e-4, 10**9), (0.05, 1.2, 1e-4, 30_000),
-                         (1e-3, 1.5, 1e-3, 10**9), (0.02, 1.6, 5e-4, 10**9), (1e-4, 1.2, 0.3, 10**9)):
-        s1, c1 = fake(a, p, b)
-        s2, c2 = fake(a, p, b)
+    for a, p, b, c, cap in ((0.05, 1.2, 1e-4, None, 10**9), (0.2, 0.9, 2e-4, None, 10**9),
+                            (0.05, 1.2, 1e-4, None, 30_000), (1e-3, 1.5, 1e-3, None, 10**9),
+                            (0.02, 1.6, 5e-4, None, 10**9), (1e-4, 1.2, 0.3, None, 10**9),
+                            (0.2, 0.9, 0.0224, -0.6, 10**9)):
+        s1, c1 = fake(a, p, b, c=c)
+        s2, c2 = fake(a, p, b, c=c)
         new = U._energy_grid_adaptive(s1, 240, 0.04, False, ("log_mfpt",), 1e-3, cap)
         ref = _adaptive_every_half_x(s2, 240, 0.04, False, ("log_mfpt",), 1e-3, cap)
-        assert new == ref, (a, p, b, cap)
+        assert new == ref, (a, p, b, c, cap, new, ref)
         assert set(c1) <= set(c2) and len(c1) <= len(c2)
         skipped += len(c2) - len(c1)
     assert skipped > 0  # at least one model halves more than once
@@ -358,8 +364,9 @@ def test_energy_grid_adaptive_growth_meets_its_estimate_at_1kT():
     # 3.1e-4, 1.3e-4 per halving from 0.16 to 0.005 at 240 x-cells).  Reference: ln T_a =
     # 3.393806 +- 2.2e-4, the extrapolation from 240 x-cells and growth 0.005-0.02 (solves
     # up to 20x the cells of these; the study in docs/rates.md).  From 120 x-cells and growth
-    # 0.08 (resolution 0.5) with a 130 000-cell cap the growth is halved twice, to 0.02 (seven
-    # solves: the half-x solve at the intermediate 0.04 is skipped): the estimate falls from
+    # 0.08 (resolution 0.5) with a 130 000-cell cap the growth is halved twice, to 0.02 (eight
+    # solves: the half-x solve at the intermediate 0.04 is not skipped, the x part measured at
+    # 0.08 is above half the tolerance): the estimate falls from
     # 6.6e-3 to 8.5e-4 (measured error 2.1e-3 -> 3.7e-5; ~6 CPU s) and covers the reference
     # before and after
     ls, a, beta, eps = _problem("sphere", 0.5, 1.0, 100.0)
@@ -374,7 +381,7 @@ def test_energy_grid_adaptive_growth_meets_its_estimate_at_1kT():
 
     fixed, g0 = U._energy_grid_adaptive(solve, 120, 0.08, False, ("log_mfpt",), None, 130_000)
     adapt, g1 = U._energy_grid_adaptive(solve, 120, 0.08, False, ("log_mfpt",), 1e-3, 130_000)
-    assert g0 == 0.08 and g1 == 0.02 and len(memo) == 7  # (60, 0.04) is not needed
+    assert g0 == 0.08 and g1 == 0.02 and len(memo) == 8  # (60, 0.04) decides the x part at 0.04
     assert adapt["log_mfpt"][1] < min(1e-3, 0.3 * fixed["log_mfpt"][1])
     for v, est in (fixed["log_mfpt"], adapt["log_mfpt"]):
         assert abs(v - 3.393806) < est + 2.2e-4, (v - 3.393806, est)

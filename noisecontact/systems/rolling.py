@@ -78,7 +78,7 @@ def parse_rolling_langevin_options(raw, path: str = "rolling_langevin") -> Rolli
         chunk_steps=read_int(raw.get("chunk_steps", d.chunk_steps), join(path, "chunk_steps"),
                              low=10, high=10_000_000),
         max_wall_s=(read_float(raw["max_wall_s"], join(path, "max_wall_s"), low=0, unit="s")
-                    if "max_wall_s" in raw else d.max_wall_s),
+                    if raw.get("max_wall_s") is not None else d.max_wall_s),  # null: none, as langevin's
     )
 
 

@@ -149,3 +149,9 @@ def test_max_wall_s_stops_a_row_and_says_so(rolling_cfg):
     assert any("max_wall_s reached" in w and "not reproducible" in w for w in r.warnings)
     with pytest.raises(ConfigError, match="rolling_langevin.max_wall_s"):
         rolling_cfg(method="[rolling_langevin]", extra="rolling_langevin: {max_wall_s: 0}\n")
+
+
+def test_max_wall_s_null_is_the_default(rolling_cfg):
+    # `max_wall_s: null` means no cap, as langevin.max_wall_s (it was rejected: "got None")
+    c = rolling_cfg(method="[rolling_langevin]", extra="rolling_langevin: {max_wall_s: null}\n")
+    assert c.setup.langevin.max_wall_s == math.inf

@@ -210,6 +210,17 @@ def _call_budget(budget: int, seconds: float, target: float) -> int:
 #: follows the measured time of each call; results never depend on it), and so does the
 #: dry-run cost of `langevin` under a ramp (methods/ramp.py)
 RAMP_STEPS_PER_CPU_S = {"overdamped": 9.0e7, "contact_overdamped": 7.2e7, "underdamped": 9.0e7, "contact": 4.3e7}
+#: ... times this with a finite x_wall (the flat punch's reflecting wall): 15 M steps/CPU-s
+#: against ~50 M for the sphere and cone, measured side by side in one process when the
+#: vectorised ramp kernels landed (load ~10; not re-measured on the quiet machine)
+RAMP_WALL_FACTOR = 15.0 / 50.0
+
+
+def ramp_steps_per_cpu_s(model: str, x_wall: float) -> float:
+    """The dry-run's ramp kernel speed (trajectory-steps per CPU-s) of `model` on a geometry
+    with its wall at x_wall (inf: none)."""
+    speed = RAMP_STEPS_PER_CPU_S.get(model, min(RAMP_STEPS_PER_CPU_S.values()))
+    return speed * RAMP_WALL_FACTOR if math.isfinite(x_wall) else speed
 
 
 def ramp_steps_estimate(setup, opts, s0: float, K: float, loading_rate: float) -> float:

@@ -108,13 +108,19 @@ def run_ramp_exact(config, rows) -> MethodResult:
 
 
 def ramp_exact_cost(config, rows):
-    """CPU-s per row: the rate evaluations (PILOT + PANELS * ORDER) at the rate method's cost."""
+    """CPU-s per row: the rate evaluations (PILOT + PANELS * ORDER) at the rate method's cost
+    (at the start load; mfpt_underdamped at its low-barrier cost: most evaluations are near Pc,
+    where the barrier is below 10 kT whatever it is at the start)."""
     from ..rates.ramp import ORDER, PANELS, PILOT
     meth = rate_method(config.setup.rate_method)
     n = PILOT + PANELS * ORDER
     m = len(rows)
     sub = TaskRows(np.arange(m), rows.load, rows.reduced_load, rows.K)
-    per = meth.cost(config, sub) if meth.cost is not None else np.full(m, 1e-3)
+    if config.setup.rate_method == "mfpt_underdamped":
+        from .underdamped import mfpt_underdamped_cost
+        per = mfpt_underdamped_cost(config, sub, by_barrier=False)
+    else:
+        per = meth.cost(config, sub) if meth.cost is not None else np.full(m, 1e-3)
     return np.asarray(per, dtype=float) * n + 0.05
 
 
@@ -333,11 +339,12 @@ def run_ramp_langevin(config, rows) -> MethodResult:
 
 def ramp_langevin_cost(config, rows):
     """CPU-s per row: the pulls' steps if every pull reached Pc (an upper bound) at the model's
-    measured ramp kernel speed (langevin.ramp.RAMP_STEPS_PER_CPU_S)."""
-    from ..langevin.ramp import RAMP_STEPS_PER_CPU_S, ramp_steps_estimate
+    measured ramp kernel speed (langevin.ramp.ramp_steps_per_cpu_s: RAMP_STEPS_PER_CPU_S, times
+    RAMP_WALL_FACTOR at the flat punch's wall)."""
+    from ..langevin.ramp import ramp_steps_estimate, ramp_steps_per_cpu_s
 
     opts = config.section("langevin")
-    speed = RAMP_STEPS_PER_CPU_S.get(opts.model, min(RAMP_STEPS_PER_CPU_S.values()))
+    speed = ramp_steps_per_cpu_s(opts.model, float(getattr(getattr(config.setup, "landscape", None), "x_wall", math.inf)))
     out = np.empty(len(rows))
     for j in range(len(rows)):
         try:

@@ -53,10 +53,13 @@ def run_mfpt_underdamped(config, rows) -> MethodResult:
     return MethodResult(columns, warnings=_accuracy_warnings(columns))
 
 
-def mfpt_underdamped_cost(config, rows):
+def mfpt_underdamped_cost(config, rows, by_barrier: bool = True):
+    """CPU-s per row (underdamped_cpu_seconds).  by_barrier=False: every energy-grid row at the
+    low-barrier cost (ramp_exact: its rate evaluations run from the start load to Pc, where
+    the barrier falls below 10 kT)."""
     du, beta, _k1, _k2, columns = contact_scales(config.setup, rows)
     wall = bool(np.isfinite(config.setup.landscape.x_wall))
-    return underdamped_cpu_seconds(columns["damping_ratio"], du * beta, wall)
+    return underdamped_cpu_seconds(columns["damping_ratio"], du * beta if by_barrier else None, wall)
 
 
 @dataclass(frozen=True)

@@ -140,3 +140,39 @@ def test_bad_ramp_configs_name_the_key(text, key):
     with pytest.raises(ConfigError) as exc:
         parse_config(text)
     assert str(exc.value).split(":")[0] == key, str(exc.value)
+
+
+@pytest.mark.parametrize("geometry, per_eval", [("sphere", 11.0), ("flat", 23.0)])
+def test_underdamped_ramp_cost_is_the_low_barrier_one(geometry, per_eval):
+    # ramp_exact on mfpt_underdamped: its rate evaluations run from the start load to Pc, most
+    # of them below 10 kT, so every energy-grid row is charged the low-barrier solve (11 s;
+    # 23 at the punch) whatever the barrier at the start (20 kT: it was charged 5 s)
+    from noisecontact.methods.ramp import RAMP_EXACT
+    from noisecontact.rates.ramp import ORDER, PANELS, PILOT
+    from noisecontact.rates.common import contact_scales
+    from noisecontact.rates.underdamped_mfpt import uses_energy_grid
+
+    cfg = parse_config(ramp_yaml(geometry, rates=[1e-4, 1e-2], rate_method="mfpt_underdamped",
+                                 noise={"barrier_over_kT": [20.0]}, particle={"tau_L": 10.0}))
+    rows = cfg.grid()
+    du, beta, _k1, _k2, cols = contact_scales(cfg.setup, rows)
+    assert np.all(uses_energy_grid(cols["damping_ratio"])) and np.all(du * beta > 10.0)
+    cost = RAMP_EXACT.cost(cfg, rows)
+    np.testing.assert_allclose(cost, per_eval * (PILOT + PANELS * ORDER) + 0.05)
+
+
+def test_langevin_ramp_cost_at_the_punch_wall():
+    # the ramp kernels run ~15 M steps/CPU-s at the flat punch's wall against ~50 M for the
+    # sphere: the dry-run cost divides the same step estimate by the wall factor
+    from noisecontact.langevin.ramp import RAMP_STEPS_PER_CPU_S, RAMP_WALL_FACTOR, ramp_steps_estimate
+    from noisecontact.methods.langevin import LANGEVIN
+
+    for geometry, speed in (("sphere", RAMP_STEPS_PER_CPU_S["overdamped"]),
+                            ("flat", RAMP_STEPS_PER_CPU_S["overdamped"] * RAMP_WALL_FACTOR)):
+        cfg = parse_config(ramp_yaml(geometry, rates=[1e-2], method=["langevin"],
+                                     langevin={"model": "overdamped", "target_rel_error": 0.1}))
+        rows = cfg.grid()
+        steps = ramp_steps_estimate(cfg.setup, cfg.section("langevin"), float(rows.reduced_load[0]),
+                                    float(rows.K[0]), float(rows.loading_rate[0]))
+        assert LANGEVIN.cost(cfg, rows)[0] == pytest.approx(steps / speed, rel=1e-12)
+    assert RAMP_WALL_FACTOR == pytest.approx(0.3)

@@ -7,7 +7,7 @@ dt is given as dt * k (k the fastest local rate: dt auto uses 0.05 for Heun).  A
 table checks the bias at the auto dt and at 2x it for all three geometries.
 
 Prints markdown tables; writes a plot (time vs |error|) to --plot (default
-bench_accuracy.png) and the tables as JSON to --json (default
+out/bench_accuracy.png, ignored by git) and the tables as JSON to --json (default
 docs/benchmarks/bench_accuracy.json).  Usage: python scripts/bench_accuracy.py [--full] [--json PATH]
 """
 from __future__ import annotations
@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import time
 
 
@@ -63,7 +64,7 @@ def main(argv=None):
     ap.add_argument("--full", action="store_true",
                     help="add 1e5-trajectory runs and 3e4 per geometry (about 2.5 CPU minutes; "
                          "the default grid takes ~40 CPU seconds)")
-    ap.add_argument("--plot", default="bench_accuracy.png")
+    ap.add_argument("--plot", default="out/bench_accuracy.png")
     add_json_option(ap, __file__)
     args = ap.parse_args(argv)
     record = BenchRecord(__file__, argparse.Namespace(**{k: v for k, v in vars(args).items() if k != "plot"}),
@@ -134,6 +135,7 @@ def main(argv=None):
         axes[0].set_ylabel("|rate / exact - 1|")
         axes[1].legend(fontsize=6, ncol=2)
         fig.tight_layout()
+        os.makedirs(os.path.dirname(args.plot) or ".", exist_ok=True)
         fig.savefig(args.plot, dpi=110)
         print(f"\nplot written to {args.plot}")
     except Exception as exc:  # noqa: BLE001 - the tables are the result; a plot is a bonus

@@ -10,7 +10,7 @@ section may override it for AMS).  For each row:
    wherever its own error estimate (`rate_error_estimate`) meets the target: it is tried
    first on every row and kept when the estimate is at most `langevin.target_rel_error`,
    whatever the stochastic alternatives would cost.  Why always, not only when cheaper:
-   its answer is deterministic (no seed dependence), its cost is bounded (~3-10 CPU-s per
+   its answer is deterministic (no seed dependence), its cost is bounded (~3-23 CPU-s per
    row at any barrier, where AMS grows with the barrier and brute force exponentially),
    and where a stochastic method is cheaper (low barriers, loose targets) both are cheap
    in absolute terms.  Rows whose estimate exceeds the target fall back to step 3 (and a

@@ -96,7 +96,9 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
             (c1, _), p1 = list(assignments.items())[0]
             (c2, _), p2 = list(assignments.items())[1]
             why = (f"{p1} is one of {c1} shards, {p2} one of {c2}" if c1 != c2 else
-                   f"{p1} and {p2} assigned rows differently (different numpy/code on the nodes?)")
+                   f"{p1} and {p2} assigned rows differently (the rows are packed by the methods' cost "
+                   f"estimates, which differ between the noisecontact code, version "
+                   f"{_attr(files[0], 'noisecontact_version')}, or numpy that wrote them)")
             raise InputError(f"merge: shards of different splittings: {why}")
         try:
             method_names = list(ref["results"])

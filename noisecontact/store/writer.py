@@ -125,6 +125,16 @@ class ResultsWriter:
                 mine, theirs = self.header.get(key), old.get(key)
                 if key == "config_sha256":
                     mine, theirs = str(mine)[:12], str(theirs)[:12]
+                if key == "shard_assignment_sha256":
+                    # same config, N and version string: the rows' cost estimates (Method.cost,
+                    # which pack the shards) differ between the code that started it and this one
+                    raise InputError(
+                        f"cannot resume {where}: it was written with a different shard assignment "
+                        f"({str(theirs)[:12]!r}, now {str(mine)[:12]!r}): the rows are packed by the methods' "
+                        f"cost estimates, which the noisecontact that started it (version "
+                        f"{old.get('noisecontact_version')}) computes differently from this one (version "
+                        f"{self.header.get('noisecontact_version')}); finish it with that code, or pass "
+                        "--overwrite to discard it and start over")
                 raise InputError(f"cannot resume {where}: it was written with a different {what} "
                                  f"({theirs!r}, now {mine!r}); pass --overwrite to discard it and start over")
 

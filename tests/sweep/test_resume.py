@@ -113,6 +113,23 @@ def test_resume_refuses_other_shard(tmp_path, cfg):
         _sweep(cfg, out, resume=True)
 
 
+def test_resume_refuses_a_shard_packed_by_other_cost_estimates(tmp_path, cfg):
+    # the same config and N packed differently (a cost model of other code, same version
+    # string): refused in one line that says why and names the version
+    from noisecontact import __version__
+
+    out = tmp_path / "out.h5"
+    _half_done(cfg, out, shard=ShardSpec(0, 2))
+    hdr = journal_path(out) / "header.json"
+    h = json.loads(hdr.read_text())
+    h["shard_assignment_sha256"] = "0" * 64
+    hdr.write_text(json.dumps(h))
+    with pytest.raises(InputError, match="different shard assignment") as e:
+        _sweep(cfg, out, resume=True, shard=ShardSpec(0, 2))
+    msg = str(e.value)
+    assert "\n" not in msg and "cost estimates" in msg and f"version {__version__}" in msg and "--overwrite" in msg
+
+
 @pytest.mark.parametrize("damage", ["flip", "truncate", "empty"])
 def test_corrupt_record_detected_and_recomputed(tmp_path, cfg, ref, damage):
     out = tmp_path / "out.h5"

@@ -256,8 +256,10 @@ def new_replica_lanes(L: int, n_slots: int, N: int, nc: int, cap: int):
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
 def _set_carry(l, fam, p, lf):
-    """Lane l's carry (`_carry`) at its walker's q, after anything but a plain sweep step."""
-    if fam != 0:
+    """Lane l's carry (`_carry`) at its walker's q, after anything but a plain sweep step
+    (the underdamped family only: carried, the contact step ran at 0.55x, its sweep
+    apparently no longer vectorised with four more lane arrays)."""
+    if fam == 1:
         f, k, s, rs = _carry(fam, lf[F_Q, l], p)
         lf[F_F, l] = f
         lf[F_K, l] = k
@@ -554,7 +556,7 @@ def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws,
         z = wz[l]
         q = fq[l]
         v = fv[l]
-        if fam == 0:
+        if fam != 1:
             qn, vn, near = _move(fam, step, q, v, z, p)
         else:
             qn, vn, near, fn, kn, sn, rsn = _move_carried(fam, step, q, v, z, cf[l], ck[l], cs[l], crs[l], p)

@@ -47,7 +47,7 @@ STEPS_PER_CPU_S = 1.1e7
 #: 2.17e7, contact_overdamped 2.53e7, underdamped at omega_b tau_L = 113 3.93e7, contact
 #: 1.68e7 (1.7x, 2.0x, 1.3x and 2.2x the scalar kernel's figures).  The moderate-friction
 #: underdamped figure was not remeasured and keeps its scalar-kernel value.
-#: The lane kernels without NRT refcounting (and the inertial force carried) then ran
+#: The lane kernels without NRT refcounting (and, for underdamped, the force carried) then ran
 #: 2.19x (overdamped) and 2.24x (underdamped, weak friction) those speeds, measured side
 #: by side in one process on the same replicas (20 in 16 lanes, 12 kT, load ~5): the
 #: overdamped, contact_overdamped (the same kernel family) and weak-friction underdamped

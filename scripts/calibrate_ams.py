@@ -28,7 +28,8 @@ Usage:
     python scripts/calibrate_ams.py --list          # the cases and their names
     python scripts/calibrate_ams.py --table-only    # the docs table from the JSON
 
-Results are merged into the JSON case by case (every run's numbers, the reference and
+`--first-seed S` extends a case already in the JSON by the seeds S.. (the earlier runs are
+kept and the summary covers all of them). Results are merged into the JSON case by case (every run's numbers, the reference and
 the summary), so cases can be run in separate invocations; `--table-only` prints the
 markdown table of docs/validation.md ("Calibration of AMS") from it.  Cost: the
 underdamped grid at target 0.25 is ~1e8 (omega_b tau_L ~ 1) to ~1e10 (~100) steps
@@ -309,11 +310,30 @@ def _save(path: Path, n, case, target, cfg, ref, ref_err, kind, t0, runs, partia
     return s
 
 
+def _earlier_runs(path: Path, n: str, case: dict, target: float, seeds: range) -> list | str:
+    """The runs of case `n` already in the JSON that `--first-seed` extends (none if the
+    case is not there), or a one-line error if they were run with other settings or
+    share a seed with `seeds`."""
+    prev = load(path).get(n)
+    if prev is None:
+        return []
+    same = dict(model=case["model"], bkt=case["bkt"], target=target, tau_L=case["tau_L"], aextra=case["aextra"])
+    if any(prev.get(k) != v for k, v in same.items()):
+        return (f"--first-seed: case {n!r} in {path} was run with other settings "
+                f"({ {k: prev.get(k) for k in same} }); pass another --json")
+    clash = sorted({r["seed"] for r in prev["runs"]} & set(seeds))
+    if clash:
+        return (f"--first-seed: case {n!r} in {path} already has seeds {clash[0]}..{clash[-1]}; "
+                f"the extension must start at seed {max(r['seed'] for r in prev['runs']) + 1} or later")
+    return prev["runs"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=40, help="runs (seeds) per case (default 40)")
     ap.add_argument("--first-seed", type=int, default=0,
-                    help="seeds first-seed .. first-seed + runs - 1 (to extend a case: merge the runs lists)")
+                    help="seeds first-seed .. first-seed + runs - 1; above 0 the case's runs already in "
+                         "--json are kept and the new ones added (an extension)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", help="comma-separated case names (default: all)")
     ap.add_argument("--target", type=float, default=0.25, help="target_rel_error of the cases without one")
@@ -348,11 +368,17 @@ def main(argv=None):
             target = case["target"] if case["target"] is not None else a.target
             cfg = calibration_config(case, target)
             ref, ref_err, kind = reference(case, cfg)
-            t0 = time.perf_counter()
-            runs = []
-            for r in pool.map(one, [(case, target, s) for s in range(a.first_seed, a.first_seed + a.runs)]):
+            seeds = range(a.first_seed, a.first_seed + a.runs)
+            earlier = _earlier_runs(a.json, n, case, target, seeds) if a.first_seed else []
+            if isinstance(earlier, str):
+                print(earlier, file=sys.stderr)
+                return 2
+            # an extension keeps the earlier runs (and their wall time) in the case's entry
+            t0 = time.perf_counter() - (load(a.json)[n]["wall_s"] if earlier else 0.0)
+            runs = list(earlier)
+            for done, r in enumerate(pool.map(one, [(case, target, s) for s in seeds]), 1):
                 runs.append(r)
-                if len(runs) < a.runs and len(runs) % 5 == 0 and len(runs) >= 10:
+                if done < a.runs and done % 5 == 0 and done >= 10:
                     _save(a.json, n, case, target, cfg, ref, ref_err, kind, t0, runs, partial=True)
             s = _save(a.json, n, case, target, cfg, ref, ref_err, kind, t0, runs)
             if ref is None:

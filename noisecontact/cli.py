@@ -180,7 +180,7 @@ def info(path):
     res = read_results(path, allow_incomplete=True)
     a = res.attrs
     click.echo(f"file      {path}")
-    click.echo(f"format    {a.get('format')} v{a.get('format_version')} (noisecontact {a.get('noisecontact_version')}), "
+    click.echo(f"format    {a.get('format')} v{a.get('format_version')} (noisecontact {_build(a)}), "
                f"created {a.get('created')}, {'complete' if a.get('complete') else 'INCOMPLETE'}")
     click.echo(f"config    name: {a.get('name') or '-'}, system: {a.get('system')}, seed: {a.get('seed')}, "
                f"sha256 {str(a.get('config_sha256'))[:12]}")
@@ -228,11 +228,17 @@ def info(path):
         click.echo(f"warning   {w}")
 
 
+def _build(attrs) -> str:
+    """'0.1.0, source 3c39bd5fdd3e' (older files: the version only)."""
+    src = attrs.get("noisecontact_source_sha256")
+    return f"{attrs.get('noisecontact_version')}" + (f", source {str(src)[:12]}" if src else "")
+
+
 def _info_journal(path, s: dict) -> None:
     """`info` on an unfinished run: what its journal holds (read-only, no lock taken)."""
     h = s["header"]
     click.echo(f"file      {path}")
-    click.echo(f"journal   {s['journal']}: UNFINISHED run (noisecontact {h.get('noisecontact_version')}, "
+    click.echo(f"journal   {s['journal']}: UNFINISHED run (noisecontact {_build(h)}, "
                f"started {h.get('created')}); {s['records']} committed work units")
     click.echo(f"config    seed: {h.get('seed')}, sha256 {str(h.get('config_sha256'))[:12]}"
                + (f", shard {h.get('shard')}" if h.get("shard") else ""))

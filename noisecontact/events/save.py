@@ -14,7 +14,7 @@ import json
 import h5py
 import numpy as np
 
-from .._version import __version__
+from .._version import __version__, source_sha256
 from ..errors import InputError
 from ..store.fits import edit_in_copy, write_parameter_attrs
 
@@ -32,6 +32,7 @@ def save_event_fit(path, d: dict, method: str) -> str:
         g.attrs["json"] = json.dumps(d, allow_nan=False)
         g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         g.attrs["noisecontact_version"] = __version__
+        g.attrs["noisecontact_source_sha256"] = source_sha256()
         g.attrs["model"] = d["model"]
         write_parameter_attrs(g, d["parameters"])
         for k in ("log_likelihood", "aic", "n_events", "n_censored"):

@@ -19,7 +19,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .._version import __version__
+from .._version import __version__, source_sha256
 from ..errors import InputError, RunError
 from .layout import FailSoftFile, disk_error, publish, temp_path
 from .reader import open_results_file
@@ -106,6 +106,7 @@ def _write_fit(h5, fit, method) -> str:
     g.attrs["json"] = json.dumps(d, allow_nan=False)
     g.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     g.attrs["noisecontact_version"] = __version__
+    g.attrs["noisecontact_source_sha256"] = source_sha256()
     g.attrs["model"] = fit.spec.model
     g.attrs["prefactor"] = fit.spec.prefactor
     g.attrs["divide_by_load"] = fit.spec.divide_by_load

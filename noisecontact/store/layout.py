@@ -45,7 +45,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .._version import __version__
+from .._version import __version__, source_sha256
 from ..errors import InputError
 from ..methods.base import fill_value, merge_column_dtype  # noqa: F401 - the store's column rules
 from ..rows import GRID_COLUMN_UNITS, NOISE_UNITS
@@ -443,6 +443,7 @@ def base_attrs(config, n_rows: int) -> dict:
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
         "noisecontact_version": __version__,
+        "noisecontact_source_sha256": source_sha256(),
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "config": config.text,
         "config_sha256": config.sha256,

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._version import build_label
 from ..errors import InputError, RunError
 from .layout import (MethodData, check_output_path, disk_error, fill_value, merge_column_dtype, not_ours,
                      partial_path, publish, string_array, write_results)
@@ -89,17 +90,25 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
         assignments = {}
         for h5, p in zip(files, parts):
             if _attr(h5, "shard"):
-                assignments.setdefault((_attr(h5, "shard_count"), _attr(h5, "shard_assignment_sha256")), p)
+                assignments.setdefault((_attr(h5, "shard_count"), _attr(h5, "shard_assignment_sha256")), (p, h5))
             elif not _attr(h5, "complete", False) and not _attr(h5, "merge_allow_partial", False):
                 raise InputError(f"{p}: an incomplete results file (neither a finished shard nor a complete run)")
         if len(assignments) > 1:
-            (c1, _), p1 = list(assignments.items())[0]
-            (c2, _), p2 = list(assignments.items())[1]
+            (c1, _), (p1, h1) = list(assignments.items())[0]
+            (c2, _), (p2, h2) = list(assignments.items())[1]
             why = (f"{p1} is one of {c1} shards, {p2} one of {c2}" if c1 != c2 else
                    f"{p1} and {p2} assigned rows differently (the rows are packed by the methods' cost "
-                   f"estimates, which differ between the noisecontact code, version "
-                   f"{_attr(files[0], 'noisecontact_version')}, or numpy that wrote them)")
+                   f"estimates, which differ between the noisecontact builds that wrote them: "
+                   f"{_code(h1)} and {_code(h2)}; or their numpy)")
             raise InputError(f"merge: shards of different splittings: {why}")
+        # the same version string, other code (it stays 0.1.0 between releases): a merged file
+        # must be reproducible by one build. Files from before the source hash skip this.
+        src = _attr(ref, "noisecontact_source_sha256")
+        for h5, p in zip(files[1:], parts[1:]):
+            other = _attr(h5, "noisecontact_source_sha256")
+            if src and other and other != src:
+                raise InputError(f"{p}: written by another noisecontact build ({_code(h5)}) than {ref_path} "
+                                 f"({_code(ref)}); rerun it with the build of the others, then merge")
         try:
             method_names = list(ref["results"])
             n_rows = int(_attr(ref, "n_rows"))
@@ -177,6 +186,8 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
 
             attrs = {k: ref.attrs[k] for k in ("format", "format_version", "noisecontact_version", "config",
                                                 "config_sha256", "name", "system", "seed", "n_rows")}
+            if "noisecontact_source_sha256" in ref.attrs:  # the parts' build (checked equal above)
+                attrs["noisecontact_source_sha256"] = ref.attrs["noisecontact_source_sha256"]
             attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
             attrs["complete"] = not missing
             attrs["warnings"] = string_array(sorted(all_warnings))
@@ -209,3 +220,7 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
             h5.close()
     publish(tmp, out)
     return {"parts": len(parts), "rows": n_rows, "missing": missing, "methods": method_names}
+
+
+def _code(h5) -> str:
+    return build_label(_attr(h5, "noisecontact_version"), _attr(h5, "noisecontact_source_sha256"))

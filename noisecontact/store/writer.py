@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._version import __version__
+from .._version import __version__, build_label, source_sha256
 from ..errors import InputError
 from .journal import JOURNAL_VERSION, CorruptRecord, Journal
 from .layout import (FORMAT, FORMAT_VERSION, STATUS_ERROR, MethodData, base_attrs, fill_value, grid_datasets,
@@ -66,6 +66,7 @@ class ResultsWriter:
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
             "noisecontact_version": __version__,
+            "noisecontact_source_sha256": source_sha256(),
             "config_sha256": config.sha256,
             "seed": int(config.seed),
             "n_rows": int(self.n_rows),
@@ -119,21 +120,31 @@ class ResultsWriter:
             ("methods", "methods"),
             ("shard", "shard"),
             ("shard_assignment_sha256", "shard assignment"),
+            ("noisecontact_source_sha256", "noisecontact build (source sha256)"),
         )
         for key, what in checks:
+            if key == "noisecontact_source_sha256" and key not in old:
+                continue  # a journal from before the source hash: the version check stands alone
             if old.get(key) != self.header.get(key):
                 mine, theirs = self.header.get(key), old.get(key)
-                if key == "config_sha256":
+                if key in ("config_sha256", "noisecontact_source_sha256"):
                     mine, theirs = str(mine)[:12], str(theirs)[:12]
+                if key == "noisecontact_source_sha256":
+                    # the same version string, other code: the rows done so far and the rest would
+                    # come from different builds, which no single build reproduces
+                    raise InputError(
+                        f"cannot resume {where}: it was started by another noisecontact build ({_code(old)}, "
+                        f"now {_code(self.header)}); finish it with that code, or pass --overwrite to "
+                        "discard it and start over")
                 if key == "shard_assignment_sha256":
                     # same config, N and version string: the rows' cost estimates (Method.cost,
                     # which pack the shards) differ between the code that started it and this one
                     raise InputError(
                         f"cannot resume {where}: it was written with a different shard assignment "
                         f"({str(theirs)[:12]!r}, now {str(mine)[:12]!r}): the rows are packed by the methods' "
-                        f"cost estimates, which the noisecontact that started it (version "
-                        f"{old.get('noisecontact_version')}) computes differently from this one (version "
-                        f"{self.header.get('noisecontact_version')}); finish it with that code, or pass "
+                        f"cost estimates, which the noisecontact that started it ({_code(old)}) "
+                        f"computes differently from this one ({_code(self.header)}); finish it with "
+                        "that code, or pass "
                         "--overwrite to discard it and start over")
                 raise InputError(f"cannot resume {where}: it was written with a different {what} "
                                  f"({theirs!r}, now {mine!r}); pass --overwrite to discard it and start over")
@@ -309,3 +320,8 @@ class ResultsWriter:
     def close(self) -> None:
         """Nothing to flush: every commit is already durable; releases the journal lock."""
         self._unlock()
+
+
+
+def _code(attrs) -> str:
+    return build_label(attrs.get("noisecontact_version"), attrs.get("noisecontact_source_sha256"))

@@ -43,6 +43,8 @@ def test_sweep_writes_documented_file(tmp_path):
         assert len(f.attrs["config_sha256"]) == 64
         for key in ("noisecontact_version", "created"):
             assert key in f.attrs
+        from noisecontact._version import source_sha256
+        assert f.attrs["noisecontact_source_sha256"] == source_sha256()  # which build wrote it
         assert f.attrs["complete"]
         for k in ("Pc", "U_b", "a0"):
             assert k in f["results"].attrs

@@ -92,6 +92,7 @@ def test_resume_refuses_other_config_or_seed(tmp_path, cfg, change, needle):
     ("journal_version", 999, "journal format version"),
     ("format_version", 999, "file format version"),
     ("noisecontact_version", "0.0.1", "noisecontact version"),
+    ("noisecontact_source_sha256", "f" * 64, "another noisecontact build"),
 ])
 def test_resume_refuses_other_format_or_code_version(tmp_path, cfg, key, value, needle):
     out = tmp_path / "out.h5"
@@ -128,6 +129,7 @@ def test_resume_refuses_a_shard_packed_by_other_cost_estimates(tmp_path, cfg):
         _sweep(cfg, out, resume=True, shard=ShardSpec(0, 2))
     msg = str(e.value)
     assert "\n" not in msg and "cost estimates" in msg and f"version {__version__}" in msg and "--overwrite" in msg
+    assert "source " in msg  # the build, which the version string alone does not tell apart
 
 
 @pytest.mark.parametrize("damage", ["flip", "truncate", "empty"])
@@ -250,3 +252,15 @@ def test_two_sweeps_never_share_a_journal(tmp_path, cfg):
         os.close(fd)
     assert w.done("kramers").any()
     _sweep(cfg, out, resume=True)
+
+
+def test_resume_of_a_journal_without_a_source_hash(tmp_path, cfg):
+    # journals of builds before the source hash resume on the version check alone
+    out = tmp_path / "out.h5"
+    _half_done(cfg, out)
+    hdr = journal_path(out) / "header.json"
+    h = json.loads(hdr.read_text())
+    del h["noisecontact_source_sha256"]
+    hdr.write_text(json.dumps(h))
+    _sweep(cfg, out, resume=True)
+    assert out.exists()

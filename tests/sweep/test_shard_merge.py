@@ -222,6 +222,12 @@ def test_merge_refuses_mixed_sweeps(tmp_path, shards):
         f.attrs["noisecontact_version"] = "9.9.9"
     line = one_line_error(cli(["merge", parts[0], "v.h5", parts[2], "-o", "all.h5"], tmp_path))
     assert "noisecontact version" in line and "9.9.9" in line
+    # the same version string, another build
+    shutil.copy(parts[1], tmp_path / "b.h5")
+    with h5py.File(tmp_path / "b.h5", "a") as f:
+        f.attrs["noisecontact_source_sha256"] = "e" * 64
+    line = one_line_error(cli(["merge", parts[0], "b.h5", parts[2], "-o", "all.h5"], tmp_path))
+    assert "another noisecontact build" in line and "source eeeeeeeeeeee" in line
     # shards of a different splitting (2 vs 3 shards)
     cfg = parse_config(SMALL)
     q = _sweep(cfg, tmp_path / "q.h5", shard=ShardSpec(1, 2))

@@ -17,7 +17,9 @@ Reference implementations, slow and independent of the production code, that onl
 and benchmarks use: `nested_quad_log_mfpt` (the MFPT by nested adaptive quadrature),
 `direct_log_J` (the tilted-washboard drift integral by brute force), and the two
 reference normal generators over `langevin.rng` (`fill_normals`, `fill_normals_block`),
-and the weak-friction (turnover) rate's ingredients `well_action` and `melnikov_factor`.
+and the weak-friction (turnover) rate's ingredients `well_action` and `melnikov_factor`;
+`heun_chain_log_mfpt`, the exact MFPT of the overdamped kernel's discrete Heun chain
+(Nystrom), the reference of its time-step bias.
 """
 from __future__ import annotations
 
@@ -26,12 +28,15 @@ import math
 import numba as nb
 import numpy as np
 
+from .contact.power_sum import reduced_curvature, reduced_force
+from .langevin.models import Coordinate
 from .langevin.rng import normal as _rng_normal
 from .langevin.rng import normal_block as _rng_normal_block
 
 __all__ = ["SPHERE", "FLAT", "CONE", "GEOMETRIES", "PARTICLE", "ROLLING", "Verbatim", "flow",
            "config_yaml", "build_config", "ramp_yaml", "fibrils_yaml", "rolling_yaml",
-           "nested_quad_log_mfpt", "direct_log_J", "fill_normals", "fill_normals_block"]
+           "nested_quad_log_mfpt", "direct_log_J", "fill_normals", "fill_normals_block",
+           "heun_chain_drift", "heun_chain_log_mfpt"]
 
 #: the paper's sphere (R = 100 um, E* = 1 MPa, W = 40 mJ/m^2) and the flat punch and cone
 #: the tests use beside it
@@ -194,6 +199,127 @@ def nested_quad_log_mfpt(landscape, s: float, beta: float, absorb_at: float, tol
 
     outer = integrate.quad(inner, absorb_at * x1, x2, points=[x1], epsabs=0, epsrel=tol, limit=200)[0]
     return math.log(beta * outer) + beta * du
+
+
+def heun_chain_drift(prob, q, dt: float = 0.0, theta: float = 0.5):
+    """(F, F') in the kernel's coordinate q: the drift -u'(x) (model 0: q = x; model 1:
+    q = y = x^2/2, Stratonovich) at max(q, b/2) as the kernel floors it, times the kernel's
+    step guard 1 / (1 + max(0, dt k - theta)), k = -df/dq (steppers/overdamped.py; 1 wherever
+    dt k <= theta), and its q-derivative."""
+    c = prob.c
+    floored = q < 0.5 * prob.b  # the kernel floors the coordinate at qmin = b / 2
+    qq = np.maximum(q, 0.5 * prob.b)
+    if prob.model.coordinate == Coordinate.X:
+        x = qq
+        f, df = -reduced_force(c, x), -reduced_curvature(c, x)
+        d2f = -(60 * c[0] * x**2 + 6 * c[1] - 6 * c[4] / x**4)
+    else:
+        x = np.sqrt(2.0 * qq)
+        u2 = reduced_curvature(c, x)
+        u3 = 60 * c[0] * x**2 + 6 * c[1] - 6 * c[4] / x**4
+        f, df = -reduced_force(c, x), -u2 / x
+        d2f = -u3 / x**2 + u2 / x**3
+    df = np.where(floored, 0.0, df)
+    d2f = np.where(floored, 0.0, d2f)
+    over = dt * (-df) - theta
+    g = np.where(over > 0, 1.0 / (1.0 + np.maximum(over, 0.0)), 1.0)
+    dg = np.where(over > 0, dt * d2f * g * g, 0.0)  # d/dq of 1/(1 + dt k - theta), k = -f'
+    return g * f, g * df + dg * f
+
+
+def _well_energy(prob, q_from, q_to, n=2001):
+    """beta (V(q_to) - V(q_from)), V the potential of the drift in q (u itself for model 0;
+    int x u'(x) dx for the y coordinate of `contact_overdamped`)."""
+    q = np.linspace(q_from, q_to, n)
+    f, _ = heun_chain_drift(prob, q)
+    return -prob.beta * float(np.trapezoid(f, q))
+
+
+def _xi_of(prob, q, y, dt, sig, f, iters=60):
+    """xi with G_q(xi) = y (Newton; G is increasing wherever the guarded dt |F'| < 2), and G'(xi)."""
+    xi = (y - q - dt * f) / sig
+    for _ in range(iters):
+        ft, dft = heun_chain_drift(prob, q + f * dt + sig * xi, dt)
+        step = (q + 0.5 * dt * (f + ft) + sig * xi - y) / (sig * (1.0 + 0.5 * dt * dft))
+        xi = xi - step
+        if np.all(np.abs(step) < 1e-14 * (1.0 + np.abs(xi))):
+            break
+    _, dft = heun_chain_drift(prob, q + f * dt + sig * xi, dt)
+    return xi, sig * (1.0 + 0.5 * dt * dft)
+
+
+def heun_chain_log_mfpt(prob, dt: float, per_sigma: float = 4.0, width: float = 11.0, bridge: bool = True,
+                        top_kt: float = 50.0) -> tuple[float, int]:
+    """(ln T, nodes): T the exact mean first-passage time (model units) of the discrete
+    chain the overdamped kernel runs (stochastic Heun with its step guard, Brownian-bridge kill
+    exp(-beta (q_n - b)(q_{n+1} - b) / dt) if `bridge`, absorbed at q <= b, crossings dated
+    at mid-step) from prob.q0 to prob.b at step dt (model units), a `LangevinProblem` of
+    `overdamped` or Stratonovich `contact_overdamped` without a wall (sphere, cone).
+
+    The one-step density is phi(xi) / G'(xi) with q' = G(xi) = q + (dt/2)(f(q) + f(q + f dt
+    + sigma xi)) + sigma xi, sigma = sqrt(2 dt / beta) (one Newton solve per node pair).
+    T = dt + P T is discretised by Nystrom on a uniform grid through q0 (spacing sigma /
+    per_sigma; the trapezoid sums of each row renormalised to the exact mass above b, the
+    exit probability kept separately) and solved by state reduction from both ends towards
+    q0 (Grassmann-Taksar-Heyman: sums of positive terms only, so T keeps its relative
+    accuracy at 40 kT, where a plain solve of (I - P) T = dt loses every digit).
+    Independent of the kernel's code; the continuous-time limit is `mfpt`."""
+    if math.isfinite(prob.qw):
+        raise ValueError("the Nystrom reference has no wall (sphere and cone only)")
+    beta, b, q0 = prob.beta, prob.b, prob.q0
+    sig = math.sqrt(2.0 * dt / beta)
+    h = sig / per_sigma
+    q_hi = q0 + sig
+    while _well_energy(prob, q0, q_hi) < top_kt:
+        q_hi += 2.0 * sig
+    q_hi += width * sig
+    m = max(1, int(round((q0 - b) / h)))
+    h = (q0 - b) / m  # b and q0 are nodes: b + k h, k = 0 .. ; node 0 (b) absorbs
+    n = m + int(math.ceil((q_hi - q0) / h)) + 1
+    grid = b + h * np.arange(n)
+    i0 = m
+    w = int(math.ceil(width * sig / h)) + 2  # half window, in nodes, around the drifted mean
+    f_all, _ = heun_chain_drift(prob, grid, dt)
+    shift = np.rint(dt * f_all / h).astype(int)  # the drift in nodes
+    cols = np.arange(n)[:, None] + shift[:, None] + np.arange(-w, w + 1)[None, :]
+    inside = (cols >= 0) & (cols < n)
+    cols = np.clip(cols, 0, n - 1)
+    q = np.broadcast_to(grid[:, None], cols.shape)
+    f = np.broadcast_to(f_all[:, None], cols.shape)
+    y = grid[cols]
+    xi, gp = _xi_of(prob, q, y, dt, sig, f)
+    # trapezoid weights on [b, inf): h, and h / 2 at b
+    wt = np.where(cols == 0, 0.5 * h, h)
+    p = np.where(inside, np.exp(-0.5 * xi * xi) / math.sqrt(2.0 * math.pi) / gp * wt, 0.0)
+    from scipy.special import ndtr
+
+    xb, _ = _xi_of(prob, grid, np.full(n, b), dt, sig, f_all)
+    absorbed = ndtr(xb)  # P(q' <= b | q)
+    p *= ((1.0 - absorbed) / p.sum(axis=1))[:, None]  # the trapezoid sums renormalised to the mass above b
+    kill = np.exp(-beta * (q - b) * (y - b) / dt) if bridge else np.zeros_like(y)
+    kill = np.where(cols == 0, 1.0, kill)  # landing on b is absorption
+    e = absorbed + np.sum(p * kill, axis=1)
+    P = np.zeros((n, n))
+    rows = np.broadcast_to(np.arange(n)[:, None], cols.shape)
+    np.add.at(P, (rows[inside], cols[inside]), (p * (1.0 - kill))[inside])
+    P[:, 0] = 0.0
+    e[0] = 1.0  # never entered (its column is zero); kept only to make the elimination uniform
+    np.fill_diagonal(P, 0.0)  # d_k = e_k + sum_{j != k} P_kj: the diagonal is never used
+    band = int(np.abs(shift).max()) + w + 1
+    r = np.full(n, dt)
+    alive = np.ones(n, dtype=bool)
+    # eliminate from both ends towards the start: the fill stays inside the band
+    for k in list(range(n - 1, i0, -1)) + list(range(0, i0)):
+        alive[k] = False
+        lo, hi = max(0, k - band), min(n, k + band + 1)
+        idx = np.arange(lo, hi)[alive[lo:hi]]
+        dk = e[k] + P[k, idx].sum()
+        col = P[idx, k]
+        P[np.ix_(idx, idx)] += np.outer(col, P[k, idx] / dk)
+        e[idx] += col * (e[k] / dk)
+        r[idx] += col * (r[k] / dk)
+        P[idx, k] = 0.0
+    return math.log(r[i0] / e[i0] - 0.5 * dt), n
 
 
 def direct_log_J(b: float, f: float, nx: int = 4000, ny: int = 200) -> float:

@@ -19,11 +19,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _benchjson import ROOT, Table  # noqa: E402
 
-ORDER = ["bench_langevin", "bias_underdamped", "bench_accuracy", "bench_rare", "bench_ams", "bench_analytic",
+ORDER = ["bench_langevin", "bias_underdamped", "bias_heun", "bench_accuracy", "bench_rare", "bench_ams", "bench_analytic",
          "bench_underdamped", "bench_underdamped_full", "bench_systems", "bench_scaling", "bench_ramp"]
 TITLES = {
     "bench_langevin": "Langevin engine throughput against plain baselines",
     "bias_underdamped": "Underdamped (BAOAB) time-step bias against the exact solver",
+    "bias_heun": "Overdamped (Heun + bridge) time-step bias: the exact discrete chain against mfpt",
     "bench_accuracy": "Langevin accuracy: time step, crossing correction, geometries",
     "bench_rare": "Rare events: AMS against brute force",
     "bench_ams": "AMS kernel speed per model against the brute-force engine",
@@ -35,7 +36,8 @@ TITLES = {
     "bench_ramp": "Ramp kernels against the clamp kernels and a plain loop",
 }
 PAGES = {  # where the engine is described (relative to docs/)
-    "bench_langevin": "langevin.md", "bias_underdamped": "langevin.md", "bench_accuracy": "langevin.md",
+    "bench_langevin": "langevin.md", "bias_underdamped": "langevin.md", "bias_heun": "langevin.md",
+    "bench_accuracy": "langevin.md",
     "bench_rare": "rare-events.md", "bench_ams": "rare-events.md", "bench_analytic": "rates.md", "bench_underdamped": "rates.md",
     "bench_underdamped_full": "rates.md",
     "bench_systems": "systems.md", "bench_scaling": "cluster.md", "bench_ramp": "ramps.md",

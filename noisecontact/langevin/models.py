@@ -26,7 +26,9 @@ dt: auto picks dt = kdt / k_scale, k_scale the fastest local relaxation rate of 
 region a walker visits (barrier curvature |u''(x1)|, well curvature u''(x2), the largest
 curvature below beta (u - u2) = 3 above the well (the a^5 wall under strong noise), and
 beta F_wall^2 for a well at the punch wall), with kdt calibrated against the exact MFPT
-to keep the rate bias below max_bias (docs/langevin.md, scripts/bench_accuracy.py).
+to keep the rate bias below max_bias (docs/langevin.md, scripts/bench_accuracy.py); for
+Heun kdt is also capped where the barrier term of its bias (`heun_barrier_bias`, which grows
+with the barrier) would pass half of max_bias (scripts/bias_heun.py; only above ~120 kT).
 """
 from __future__ import annotations
 
@@ -56,6 +58,9 @@ KDT = {"heun": 0.05, "euler": 0.02, "baoab": 0.05}
 #: (dt = 2 eps KDT["baoab"], omega_b tau_L < ~0.5) is unchanged.
 KDT_BAOAB_WEAK = 0.1
 KDT_BAOAB_WEAK_MAX = 0.4
+
+#: the share of max_bias that dt: auto gives the Heun chain's barrier term (`heun_barrier_bias`)
+BARRIER_SHARE = 0.5
 
 
 class Calculus(enum.Enum):
@@ -292,6 +297,55 @@ def _dt_underdamped_auto(problem: LangevinProblem, max_bias: float) -> float:
     return min(kdt_s * problem.eps * 2.0, kdt_w / omega)
 
 
+#: Gauss-Legendre nodes of the barrier integral in `heun_barrier_bias`
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+
+
+def heun_barrier_bias(problem: LangevinProblem) -> float:
+    """c with ln(rate_h / rate) ~ -c (k_scale dt)^2: the barrier term of the stochastic Heun
+    chain's time-step bias (docs/langevin.md "Time step of the overdamped models").
+
+    Heun's invariant density is rho (1 + h^2 g + O(h^3)) (h = dt / beta, W = beta V in the
+    kernel coordinate q; the generator expansion of the step, scripts/derive_heun_bias.py), g =
+    -(1/12) int W' W''^2 dq + local terms, which leave only O((k dt)^2) constants between
+    the well and the barrier top (W' = 0 at both), so the part that grows with the barrier is
+        c = beta / (12 k_scale^2) int_{q_barrier}^{q0} f f'^2 dq,   f = -dV/dq, f' = df/dq,
+    i.e. (B/12) <(u''/k_scale)^2> over the energies from the well to the barrier top,
+    B = barrier / kT (for `contact_overdamped` in y = x^2/2: f = -u'(x), f' = -u''(x)/x; its
+    Ito drift, O(1/beta), is left out).  On a harmonic well the whole g gives the chain's
+    exact stationary variance (kT/k)(2 - z)/(2 - z + z^2/2) = (kT/k)(1 - z^2/4 + ...), z = k dt:
+    the estimate -(B/4) z^2 is that variance extrapolated to the barrier, at least three times
+    too large (13-55x for the sphere and the cone: the local term W'^2 W'' that makes up the
+    rest vanishes at the barrier top, and u'' vanishes at the inflection point).  For the flat
+    punch (well at the wall) the integral runs from the wall; unchecked there.
+    Checked against the chain's exact MFPT (Nystrom, `testing.heun_chain_log_mfpt`,
+    scripts/bias_heun.py): from 10 to 40 kT the bias moves by the law's difference within 2%;
+    what does not grow with the barrier is ~ -0.07 (k dt)^2 (overdamped)."""
+    xa = math.sqrt(2.0 * problem.q_barrier) if problem.model.coordinate is Coordinate.Y else problem.q_barrier
+    xb = math.sqrt(2.0 * problem.q0) if problem.model.coordinate is Coordinate.Y else problem.q0
+    x = 0.5 * (xa + xb) + 0.5 * (xb - xa) * _GL_X
+    f = -reduced_force(problem.c, x)
+    k = reduced_curvature(problem.c, x)
+    if problem.model.coordinate is Coordinate.Y:  # dq = x dx, f' = -u''/x
+        integrand = f * (k / x) ** 2 * x
+    else:
+        integrand = f * k * k
+    integral = 0.5 * (xb - xa) * float(np.dot(_GL_W, integrand))
+    return max(0.0, problem.beta * integral / (12.0 * problem.k_scale**2))
+
+
+def _kdt_heun(problem: LangevinProblem, max_bias: float) -> float:
+    """dt: auto's k dt for the Heun + bridge engines: KDT["heun"] sqrt(max_bias / 0.005)
+    (at most 0.2; measured at ~4 kT, where the barrier term is small), and at most
+    sqrt(BARRIER_SHARE max_bias / c) so that the barrier term c (k dt)^2 of
+    `heun_barrier_bias`, which grows with the barrier, stays within its share of max_bias."""
+    kdt = min(KDT["heun"] * math.sqrt(max_bias / 0.005), 0.2)
+    c = heun_barrier_bias(problem)
+    if c > 0.0:
+        kdt = min(kdt, math.sqrt(BARRIER_SHARE * max_bias / c))
+    return kdt
+
+
 def choose_dt(problem: LangevinProblem, opts) -> float:
     """Time step in model units (explicit opts.dt is in seconds)."""
     if opts.dt is not None:
@@ -299,6 +353,8 @@ def choose_dt(problem: LangevinProblem, opts) -> float:
     if problem.model.dt_auto is not None:
         return problem.model.dt_auto(problem, opts.max_bias)
     scheme = "baoab" if problem.model.inertial else opts.scheme
+    if scheme == "heun":
+        return problem.model.dt_of_kdt(problem, _kdt_heun(problem, opts.max_bias))
     kdt = KDT[scheme] * math.sqrt(opts.max_bias / 0.005) if scheme != "euler" else KDT["euler"] * opts.max_bias / 0.005
     kdt = min(kdt, 0.2 if scheme != "euler" else 0.1)
     return problem.model.dt_of_kdt(problem, kdt)

@@ -314,8 +314,8 @@ def heun_barrier_bias(problem: LangevinProblem) -> float:
     B = barrier / kT (for `contact_overdamped` in y = x^2/2: f = -u'(x), f' = -u''(x)/x; its
     Ito drift, O(1/beta), is left out).  On a harmonic well the whole g gives the chain's
     exact stationary variance (kT/k)(2 - z)/(2 - z + z^2/2) = (kT/k)(1 - z^2/4 + ...), z = k dt:
-    the estimate -(B/4) z^2 is that variance extrapolated to the barrier, at least three times
-    too large (13-55x for the sphere and the cone: the local term W'^2 W'' that makes up the
+    the estimate -(B/4) z^2 is that variance extrapolated to the barrier, 3 / <(u''/k)^2> times
+    too large (30-54x for the sphere and the cone: the local term W'^2 W'' that makes up the
     rest vanishes at the barrier top, and u'' vanishes at the inflection point).  For the flat
     punch (well at the wall) the integral runs from the wall; unchecked there.
     Checked against the chain's exact MFPT (Nystrom, `testing.heun_chain_log_mfpt`,

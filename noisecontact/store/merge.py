@@ -99,7 +99,7 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
             why = (f"{p1} is one of {c1} shards, {p2} one of {c2}" if c1 != c2 else
                    f"{p1} and {p2} assigned rows differently (the rows are packed by the methods' cost "
                    f"estimates, which differ between the noisecontact builds that wrote them: "
-                   f"{_code(h1)} and {_code(h2)}; or their numpy)")
+                   f"{_part_build(h1)} and {_part_build(h2)}; or their numpy)")
             raise InputError(f"merge: shards of different splittings: {why}")
         # the same version string, other code (it stays 0.1.0 between releases): a merged file
         # must be reproducible by one build. Files from before the source hash skip this.
@@ -107,8 +107,8 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
         for h5, p in zip(files[1:], parts[1:]):
             other = _attr(h5, "noisecontact_source_sha256")
             if src and other and other != src:
-                raise InputError(f"{p}: written by another noisecontact build ({_code(h5)}) than {ref_path} "
-                                 f"({_code(ref)}); rerun it with the build of the others, then merge")
+                raise InputError(f"{p}: written by another noisecontact build ({_part_build(h5)}) than {ref_path} "
+                                 f"({_part_build(ref)}); rerun it with the build of the others, then merge")
         try:
             method_names = list(ref["results"])
             n_rows = int(_attr(ref, "n_rows"))
@@ -222,5 +222,5 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
     return {"parts": len(parts), "rows": n_rows, "missing": missing, "methods": method_names}
 
 
-def _code(h5) -> str:
+def _part_build(h5) -> str:
     return build_label(_attr(h5, "noisecontact_version"), _attr(h5, "noisecontact_source_sha256"))

@@ -21,7 +21,8 @@ at a time (a record inline, anything else `_event`: the state machine of one rep
 Step interface: one step of a walker of stepper family `fam` (`models.Stepper`: 0
 additive overdamped in q, the engine's `steppers.overdamped` guarded step `step` with its
 Brownian bridge; 1 underdamped BAOAB `steppers.underdamped.step`; 2 the inertial contact
-model `steppers.contact.step`) with parameters `p` (`params.AMSParams`).
+model `steppers.contact.step`) with parameters `p` (`params.AMSParams`): one `_step_*`
+function per (family, step), one lane kernel per (family, step, score) (`LANE_KERNELS`).
 """
 from __future__ import annotations
 
@@ -105,43 +106,76 @@ def _near(q, qn, p):
     return ((p.qw - q) * (p.qw - qn) * idd < QMAX) | (p.bridge & ((q - p.b) * (qn - p.b) * idd < QMAX))
 
 
+# The step of each (family, step): one small inline function each, with no branch on
+# the family or step.  numba inlines an inline="always" function by expanding its body,
+# every branch and their inline callees included, before it prunes the branches its
+# literal arguments rule out (a non-inline function with literal arguments too: the
+# pruning does not read their values), so a `_move(fam, step)` with every step in it
+# was expanded whole (4 guarded overdamped steps of 4 variants each, BAOAB, the contact
+# step) wherever it was used: each sweep, the carried sweep's copy, `_finish`.  The
+# lane loop takes its step as a function argument (`_lanes`, `_lane_sweep`, `_finish`:
+# numba inlines the function it is given, and only that one).  Each returns (q', v',
+# needs a wall or bridge draw, the carry (f', k') at q'), from the walker (q, v), the
+# normal z and the carry (f, k) at q (underdamped only; `_carry`).
+
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _move(fam, step, q, v, z, p):
-    """The deterministic part of a step with the normal z: (q', v', needs a wall or
-    bridge draw).  Family 0: the engine's guarded overdamped step
-    (`steppers.overdamped.guarded_step`, `step` = 2 * model + scheme; model 0 = x,
-    1 = y; scheme 0 = Euler, 1 = Heun), family 1 BAOAB (`steppers.underdamped.step`),
-    family 2 `steppers.contact.step`.  With literal fam and step it is branch-free."""
+def _od(model, scheme, q, z, p):
+    """The engine's guarded overdamped step (`steppers.overdamped.guarded_step`; model
+    0 = x, 1 = y; scheme 0 = Euler, 1 = Heun)."""
     c5, c3, c2, c1, cm = p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]
-    if fam == 0:
-        ito, qmin, dt, th, sig = p.ito_beta, p.qmin, p.dt, p.theta, p.sig
-        if step == 1:
-            qn = od.guarded_step(0, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
-        elif step == 3:
-            qn = od.guarded_step(1, 1, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
-        elif step == 0:
-            qn = od.guarded_step(0, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
-        else:
-            qn = od.guarded_step(1, 0, q, z, c5, c3, c2, c1, cm, ito, qmin, dt, sig, th)
-        return qn, 0.0, _near(q, qn, p)
-    if fam == 1:
-        xn, vn = ud.step(q, v, z, c5, c3, c2, c1, cm, p.qmin, p.hk, p.h2e, p.theta,
-                         p.hh, p.cfr, p.sv, p.qw)
-        return xn, vn, False
+    return od.guarded_step(model, scheme, q, z, c5, c3, c2, c1, cm, p.ito_beta, p.qmin, p.dt, p.sig, p.theta)
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _step_od_x_euler(q, v, z, f, k, p):
+    qn = _od(0, 0, q, z, p)
+    return qn, 0.0, _near(q, qn, p), 0.0, 0.0
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _step_od_x_heun(q, v, z, f, k, p):
+    qn = _od(0, 1, q, z, p)
+    return qn, 0.0, _near(q, qn, p), 0.0, 0.0
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _step_od_y_euler(q, v, z, f, k, p):
+    qn = _od(1, 0, q, z, p)
+    return qn, 0.0, _near(q, qn, p), 0.0, 0.0
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _step_od_y_heun(q, v, z, f, k, p):
+    qn = _od(1, 1, q, z, p)
+    return qn, 0.0, _near(q, qn, p), 0.0, 0.0
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _step_ud(q, v, z, f, k, p):
+    """BAOAB from the carry (`steppers.underdamped.step_fk`; the same bits as
+    `steppers.underdamped.step`)."""
+    c5, c3, c2, c1, cm = p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]
+    xn, vn, fn, kn = ud.step_fk(q, v, f, k, z, c5, c3, c2, c1, cm, p.qmin, p.hk, p.h2e, p.theta,
+                                p.hh, p.cfr, p.sv, p.qw)
+    return xn, vn, False, fn, kn
+
+
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _step_ct(q, v, z, f, k, p):
+    """`steppers.contact.step` (uncarried: carried, the contact sweep ran at 0.55x, its
+    sweep apparently no longer vectorised with more lane arrays)."""
     xx, pp = ct.step(q, v, z, p.c, p.e, p.eps, p.qmin, p.hh, p.dt, p.theta, p.beta, p.qw)
-    return xx, pp, False
+    return xx, pp, False, 0.0, 0.0
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
-def _finish(fam, step, q, v, z, st, l, p):
-    """One whole step of lane l's walker with the normal z already drawn: `_move`, then
-    (family 0) the engine's exact reflection at a wall (Lepingle) and Brownian-bridge
-    absorption, in the order of the slow path of `steppers.overdamped.run_batch`;
-    families 1 and 2 are absorbed when x <= b.  Returns (q', v', absorbed)."""
-    qn, vn, near = _move(fam, step, q, v, z, p)
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _finish(move, q, z, st, l, p):
+    """One whole overdamped step of lane l's walker with the normal z already drawn: the
+    step `move` (a `_step_od_*`), then the engine's exact reflection at a wall (Lepingle)
+    and Brownian-bridge absorption, in the order of the slow path of
+    `steppers.overdamped.run_batch`.  Returns (q', absorbed)."""
+    qn, _v, _near, _f, _k = move(q, 0.0, z, 0.0, 0.0, p)
     b = p.b
-    if fam != 0:
-        return qn, vn, qn <= b
     qw = p.qw
     idd = p.beta_over_dt
     sig = p.sig
@@ -155,51 +189,43 @@ def _finish(fam, step, q, v, z, st, l, p):
         qq = (q - b) * (qn - b) * idd
         if qq < QMAX:
             hit = next_double(st, l) < math.exp(-qq)
-    return qn, 0.0, hit
+    return qn, hit
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH)
 def one_step(fam, step, q, v, st, p):
-    """One step of the walker on lane 0 of `st` (a normal, then `_finish`)."""
+    """One step of the walker on lane 0 of `st`, as the lanes take it: a normal, then
+    (family 0: `step` = 2 * model + scheme) `_finish`; family 1 BAOAB
+    (`steppers.underdamped.step`, uncarried: the same bits), 2 `steppers.contact.step`,
+    both absorbed at x <= b.  Returns (q', v', absorbed)."""
     z = normal(st, 0)
-    return _finish(fam, step, q, v, z, st, 0, p)
-
-
-@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _carry(fam, q, p):
-    """What an inertial step needs at its start point q and computes at its end anyway
-    (first-same-as-last, as the brute-force kernels carry it): family 1 (f, k) = (-u'(x),
-    u''(x)) of `steppers.underdamped`'s BAOAB, family 2 `steppers.contact`'s point
-    (u', u'', sqrt(mu), 1/sqrt(mu)); zeros for family 0.  The same function of q as the
-    step's own evaluation, so carrying it changes no bit."""
     if fam == 1:
-        f, k = ud.force(q, p.c[0], p.c[1], p.c[2], p.c[3], p.c[4], p.qmin)
-        return f, k, 0.0, 0.0
+        c5, c3, c2, c1, cm = p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]
+        xn, vn = ud.step(q, v, z, c5, c3, c2, c1, cm, p.qmin, p.hk, p.h2e, p.theta, p.hh, p.cfr, p.sv, p.qw)
+        return xn, vn, xn <= p.b
     if fam == 2:
-        se = math.sqrt(p.eps)
-        f, k, s, rs, _ix = ct.point(max(q, p.qmin), p.c[0], p.c[1], p.c[2], p.c[3], p.c[4],
-                                    p.e[0], p.e[1], p.e[2], p.e[3], p.e[4], se, 1.0 / se)
-        return f, k, s, rs
-    return 0.0, 0.0, 0.0, 0.0
+        xn, vn, _nr, _f, _k = _step_ct(q, v, z, 0.0, 0.0, p)
+        return xn, vn, xn <= p.b
+    if step == 0:
+        qn, hit = _finish(_step_od_x_euler, q, z, st, 0, p)
+    elif step == 1:
+        qn, hit = _finish(_step_od_x_heun, q, z, st, 0, p)
+    elif step == 2:
+        qn, hit = _finish(_step_od_y_euler, q, z, st, 0, p)
+    else:
+        qn, hit = _finish(_step_od_y_heun, q, z, st, 0, p)
+    return qn, 0.0, hit
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _move_carried(fam, step, q, v, z, f, k, s, rs, p):
-    """`_move` from the carried values (f, k, s, rs) = `_carry(fam, q, p)`: returns
-    (q', v', near, f', k', s', rs') with the carry at q' (the same bits as `_move`)."""
-    if fam == 0:
-        qn, vn, near = _move(fam, step, q, v, z, p)
-        return qn, vn, near, 0.0, 0.0, 0.0, 0.0
-    c5, c3, c2, c1, cm = p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]
-    if fam == 1:
-        xn, vn, fn, kn = ud.step_fk(q, v, f, k, z, c5, c3, c2, c1, cm, p.qmin, p.hk, p.h2e, p.theta,
-                                    p.hh, p.cfr, p.sv, p.qw)
-        return xn, vn, False, fn, kn, 0.0, 0.0
-    e5, e3, e2, e1, em = p.e[0], p.e[1], p.e[2], p.e[3], p.e[4]
-    se = math.sqrt(p.eps)
-    xx, pp, fn, kn, sn, rsn, _act = ct.baoab(True, q, v, f, k, s, rs, z, c5, c3, c2, c1, cm, e5, e3, e2, e1, em,
-                                            se, 1.0 / se, p.qmin, p.hh, p.dt, p.theta, p.beta, p.qw)
-    return xx, pp, False, fn, kn, sn, rsn
+def _carry(q, p):
+    """What the underdamped BAOAB step needs at its start point q and computes at its end
+    anyway (first-same-as-last, as the brute-force kernel carries it): (f, k) = (-u'(x),
+    u''(x)) of `steppers.underdamped`.  The same function of q as the step's own
+    evaluation, so carrying it changes no bit.  (Only this family carries: the contact
+    step carried ran at 0.55x, its sweep apparently no longer vectorised with more lane
+    arrays.)"""
+    return ud.force(q, p.c[0], p.c[1], p.c[2], p.c[3], p.c[4], p.qmin)
 
 
 # ----------------------------------------------------------------------------------
@@ -212,10 +238,10 @@ FLUX, SIM, IDLE = 0, 1, 2
 #: otherwise hi becomes hz where sc <= re.  AMS: hi = the particle's running maximum,
 #: lo = z_A, re = -inf; flux run: hi = the largest double below z_1 while the walker has
 #: visited A since its last entry (else inf), lo = -inf, re = z_A; idle: hi = inf,
-#: lo = re = -inf.  lim: the lane's step limit.  F_F .. F_RS: the inertial step's carry at
+#: lo = re = -inf.  lim: the lane's step limit.  F_F, F_K: the underdamped step's carry at
 #: q (`_carry`; the sweep keeps it, every other change of q recomputes it: `_set_carry`).
-F_Q, F_V, F_HI, F_LO, F_RE, F_LIM, F_F, F_K, F_S, F_RS = range(10)
-N_LF = 10
+F_Q, F_V, F_HI, F_LO, F_RE, F_LIM, F_F, F_K = range(8)
+N_LF = 8
 #: rows of the sweep's results `sw` (the step it took and its score)
 W_Q, W_V, W_SC = 0, 1, 2
 N_SW = 3
@@ -237,6 +263,8 @@ N_SF = 3
 PENDING, DONE, OVERFLOW, NO_ENTRY = 0, 1, 2, 3
 #: ctl: initialised, replicas started, active lanes, swept width
 N_CTL = 4
+#: sweeps narrower than this take the scalar lane loop (`_lanes`)
+NARROW = 16
 
 
 def new_replica_lanes(L: int, n_slots: int, N: int, nc: int, cap: int):
@@ -255,16 +283,12 @@ def new_replica_lanes(L: int, n_slots: int, N: int, nc: int, cap: int):
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _set_carry(l, fam, p, lf):
-    """Lane l's carry (`_carry`) at its walker's q, after anything but a plain sweep step
-    (the underdamped family only: carried, the contact step ran at 0.55x, its sweep
-    apparently no longer vectorised with four more lane arrays)."""
-    if fam == 1:
-        f, k, s, rs = _carry(fam, lf[F_Q, l], p)
-        lf[F_F, l] = f
-        lf[F_K, l] = k
-        lf[F_S, l] = s
-        lf[F_RS, l] = rs
+def _set_carry(l, p, lf):
+    """Lane l's underdamped carry (`_carry`) at its walker's q, after anything but a plain
+    sweep step."""
+    f, k = _carry(lf[F_Q, l], p)
+    lf[F_F, l] = f
+    lf[F_K, l] = k
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
@@ -316,14 +340,14 @@ def _start_replica(l, fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
-def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
+def _event(l, fam, q, v, hit, sc_new, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
            ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl):
-    """A flagged lane (other than a plain AMS record, which `_record` takes): its exact
-    step (the sweep's, or, with a wall / bridge draw, the scalar `_finish` with the
-    sweep's normal), then whatever that step means for its replica - the lines of the
-    one-replica algorithm (flux run: restart after absorption, Sigma entries, the end of
-    the flux run; AMS: records, the end of a particle, the level step and the branching
-    of the killed particles, the end of the run)."""
+    """A flagged lane (other than a plain AMS record, which `_record` takes) that took
+    the step to q, v (absorbed: hit; its score sc_new): whatever that step means for
+    its replica - the lines of the one-replica algorithm (flux run: restart after
+    absorption, Sigma entries, the end of the flux run; AMS: records, the end of a
+    particle, the level step and the branching of the killed particles, the end of the
+    run)."""
     md = li[L_MODE, l]
     if md == IDLE:  # keep an idle lane harmless
         lf[F_Q, l] = q0
@@ -331,18 +355,8 @@ def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz
         return
     s = li[L_SLOT, l]
     r = si[s, S_REP]
-    b = p.b
-    den = q0 - b
+    den = q0 - p.b
     cap = rq.shape[2]
-    qo = lf[F_Q, l]
-    if fam == 0 and _near(qo, sw[W_Q, l], p):  # the step with its wall / bridge draws
-        q, v, hit = _finish(fam, step, qo, lf[F_V, l], zz[l], st, l, p)
-        sc_new = 0.0 if hit else score(q, v, p, q0, den)
-    else:  # the sweep's step and score
-        q = sw[W_Q, l]
-        v = sw[W_V, l]
-        hit = q <= b
-        sc_new = sw[W_SC, l]
     n = li[L_CNT, l] + 1
     t = li[L_TT, l] + 1
     if md == FLUX:
@@ -530,16 +544,15 @@ def _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt,
-                cf, ck, cs, crs, Le):
+def _lane_sweep(fam, move, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws, fq, fv, fhi, flo, fre, flim, cnt, tt,
+                cf, ck, Le):
     """One sweep over lanes [0, Le): normals (`wz`), then step, score and flag in one
     vector loop.  A lane that is
     not flagged took a plain step (no event: the step is committed here); a flagged lane
-    keeps its old walker for the event pass.  Literal fam, step and kind: the lane loop
-    has no branch (selects only).  The per-lane arrays are rows of the kernel's own
-    (local) lane arrays, so that LLVM sees distinct allocations and vectorises.  The
-    inertial families step from the carry (cf, ck, cs, crs: `_carry` at q) and leave the
-    carry at the new point (a flagged lane's event recomputes it: `_set_carry`)."""
+    keeps its old walker for the event pass.  Literal fam and kind and the step function
+    `move` (a `_step_*`): the lane loop has no branch (selects only).  The per-lane
+    arrays are rows of the lane state.  The underdamped family steps from the carry (cf, ck: `_carry` at q) and leaves the carry
+    at the new point (a flagged lane's event recomputes it: `_set_carry`)."""
     nslow = 0
     for l in range(Le):  # the normals (the generators fuse into one vector loop)
         r, z, slow = ziggurat_fast(st, l)
@@ -556,15 +569,10 @@ def _lane_sweep(fam, step, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws,
         z = wz[l]
         q = fq[l]
         v = fv[l]
-        if fam != 1:
-            qn, vn, near = _move(fam, step, q, v, z, p)
-        else:
-            qn, vn, near, fn, kn, sn, rsn = _move_carried(fam, step, q, v, z, cf[l], ck[l], cs[l], crs[l], p)
+        qn, vn, near, fn, kn = move(q, v, z, cf[l], ck[l], p)
+        if fam == 1:
             cf[l] = fn
             ck[l] = kn
-            if fam == 2:
-                cs[l] = sn
-                crs[l] = rsn
         sc = _score(kind, qn, vn, p, q0, den)
         hi = fhi[l]
         c = cnt[l] + 1
@@ -649,74 +657,40 @@ def _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
     return True
 
 
-# The lane loop of each stepper family, a kernel of its own (a row compiles, or loads
-# from the cache, only its family's sweeps): sweeps, each followed by the events of its
-# flagged lanes in lane order (a record inline, anything else by `_event`), until every
-# replica is done or `budget` lane-steps are spent.  The branch to the sweep of the row's
-# (step, score) is taken once per sweep, outside the lane loop.
-
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
-def lanes_overdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
-               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, raw, zz, flag, sw, srt, budget):
-    """Family 0 (position score), step = 2 * model + scheme."""
-    fam = 0
+@nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
+def _lanes(fam, move, kind, p, a, S, budget):
+    """The lane loop of one (stepper family, step function `move`, score), all literal:
+    sweeps, each followed by the events of its flagged lanes in lane order (a record inline, anything
+    else by `_event`; the underdamped carry recomputed after either), until every replica
+    is done or `budget` lane-steps are spent; the swept width shrinks (`_compact`) as
+    lanes fall idle.  a: the scalars (q0, zA, z1, z1m, N, k, max_iter); S: the arrays
+    (seeds, lims, fo, ao, ost, then the lane state of `new_replica_lanes` in `STATE`
+    order): see `run_lanes`."""
+    q0, zA, z1, z1m, N, k, max_iter = a
+    (seeds, lims, fo, ao, ost, st, lf, li, si, sf, ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, ctl,
+     raw, zz, flag, sw, srt) = S
     L = st.shape[1]
     den = q0 - p.b
     _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
-    for l in range(L):
-        _set_carry(l, fam, p, lf)
+    if fam == 1:
+        for l in range(L):
+            _set_carry(l, p, lf)
     Le = ctl[3]
     steps = 0
     work = 0
-    kind = p.score
     while ctl[2] > 0 and work < budget:
-        if step == 1:
-            nflag = _lane_sweep(0, 1, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
-        elif step == 3:
-            nflag = _lane_sweep(0, 3, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
-        elif step == 0:
-            nflag = _lane_sweep(0, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
+        # the same sweep twice: LLVM then compiles the narrow one (fewer lanes than one
+        # vector iteration, ~16) without the vector loop and its run-time alias checks,
+        # and the wide one ran 2x faster than a single sweep call here (underdamped, 12
+        # kT, 16 lanes; the lone call's alias checks spilled, measured side by side)
+        if Le >= NARROW:
+            nflag = _lane_sweep(fam, move, kind, p, q0, den, z1m, st, raw, zz, flag, sw[W_Q], sw[W_V], sw[W_SC],
+                                lf[F_Q], lf[F_V], lf[F_HI], lf[F_LO], lf[F_RE], lf[F_LIM], li[L_CNT], li[L_TT],
+                                lf[F_F], lf[F_K], Le)
         else:
-            nflag = _lane_sweep(0, 2, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
-        work += Le
-        steps += ctl[2]
-        if nflag == 0:
-            continue
-        for l in range(Le):
-            if flag[l] and not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
-                _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
-                       ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
-        if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
-            Le = _compact(st, lf, li, Le)
-    ctl[3] = Le
-    return steps
-
-
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
-def lanes_underdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
-               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, raw, zz, flag, sw, srt, budget):
-    """Family 1, position or energy score."""
-    fam = 1
-    L = st.shape[1]
-    den = q0 - p.b
-    _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
-    for l in range(L):
-        _set_carry(l, fam, p, lf)
-    Le = ctl[3]
-    steps = 0
-    work = 0
-    kind = p.score
-    while ctl[2] > 0 and work < budget:
-        if kind == SCORE_POSITION:
-            nflag = _lane_sweep(1, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
-        else:
-            nflag = _lane_sweep(1, 0, SCORE_ENERGY_UNDERDAMPED, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
+            nflag = _lane_sweep(fam, move, kind, p, q0, den, z1m, st, raw, zz, flag, sw[W_Q], sw[W_V], sw[W_SC],
+                                lf[F_Q], lf[F_V], lf[F_HI], lf[F_LO], lf[F_RE], lf[F_LIM], li[L_CNT], li[L_TT],
+                                lf[F_F], lf[F_K], min(Le, NARROW - 1))
         work += Le
         steps += ctl[2]
         if nflag == 0:
@@ -724,57 +698,97 @@ def lanes_underdamped(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st,
         for l in range(Le):
             if flag[l]:
                 if not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
-                    _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
-                           ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
-                _set_carry(l, fam, p, lf)
+                    q = sw[W_Q, l]
+                    v = sw[W_V, l]
+                    hit = q <= p.b
+                    sc = sw[W_SC, l]
+                    if fam == 0 and li[L_MODE, l] != IDLE and _near(lf[F_Q, l], q, p):
+                        # the step with its wall / bridge draws, from the sweep's normal
+                        q, hit = _finish(move, lf[F_Q, l], zz[l], st, l, p)
+                        sc = 0.0 if hit else score(q, v, p, q0, den)
+                    _event(l, fam, q, v, hit, sc, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si,
+                           sf, ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
+                if fam == 1:
+                    _set_carry(l, p, lf)
         if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
             Le = _compact(st, lf, li, Le)
     ctl[3] = Le
     return steps
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
-def lanes_contact(step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, lf, li, si, sf,
-               ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, fo, ao, ost, ctl, raw, zz, flag, sw, srt, budget):
-    """Family 2, projected, position or energy score."""
-    fam = 2
-    L = st.shape[1]
-    den = q0 - p.b
-    _begin(fam, p, q0, zA, z1m, seeds, lims, st, lf, li, si, sf, ctl)
-    for l in range(L):
-        _set_carry(l, fam, p, lf)
-    Le = ctl[3]
-    steps = 0
-    work = 0
-    kind = p.score
-    while ctl[2] > 0 and work < budget:
-        if kind == SCORE_PROJECTED:
-            nflag = _lane_sweep(2, 0, SCORE_PROJECTED, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
-        elif kind == SCORE_POSITION:
-            nflag = _lane_sweep(2, 0, SCORE_POSITION, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
-        else:
-            nflag = _lane_sweep(2, 0, SCORE_ENERGY_CONTACT, p, q0, den, z1m, st, raw, zz, flag, sw[0], sw[1], sw[2], lf[0], lf[1], lf[2],
-                           lf[3], lf[4], lf[5], li[1], li[2], lf[6], lf[7], lf[8], lf[9], Le)
-        work += Le
-        steps += ctl[2]
-        if nflag == 0:
-            continue
-        for l in range(Le):
-            if flag[l]:
-                if not _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
-                    _event(l, fam, step, p, q0, zA, z1, z1m, N, k, max_iter, seeds, lims, st, zz, sw, lf, li, si, sf,
-                           ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
-                _set_carry(l, fam, p, lf)
-        if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
-            Le = _compact(st, lf, li, Le)
-    ctl[3] = Le
-    return steps
+# One kernel per (stepper family, step, score): a row compiles (or loads from the cache)
+# only the lane loop it runs.  Before, one kernel per family held a sweep per step or
+# score, each with every family's step expanded in it: a cold compile of the overdamped
+# AMS family cost 222 CPU-s, now 31 (`python -m noisecontact.warm --only ams_overdamped`
+# on an empty cache, load ~3).
+
+_LANE_KERNEL = nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
 
 
-#: the lane kernel of each stepper family (each compiles on first use)
-LANE_KERNELS = (lanes_overdamped, lanes_underdamped, lanes_contact)
+@_LANE_KERNEL
+def lanes_od_x_euler(p, a, S, budget):
+    """Overdamped in x, Euler (step 0), position score."""
+    return _lanes(0, _step_od_x_euler, SCORE_POSITION, p, a, S, budget)
+
+
+@_LANE_KERNEL
+def lanes_od_x_heun(p, a, S, budget):
+    """Overdamped in x, Heun (step 1), position score."""
+    return _lanes(0, _step_od_x_heun, SCORE_POSITION, p, a, S, budget)
+
+
+@_LANE_KERNEL
+def lanes_od_y_euler(p, a, S, budget):
+    """Overdamped in y, Euler (step 2), position score."""
+    return _lanes(0, _step_od_y_euler, SCORE_POSITION, p, a, S, budget)
+
+
+@_LANE_KERNEL
+def lanes_od_y_heun(p, a, S, budget):
+    """Overdamped in y, Heun (step 3), position score."""
+    return _lanes(0, _step_od_y_heun, SCORE_POSITION, p, a, S, budget)
+
+
+@_LANE_KERNEL
+def lanes_ud_position(p, a, S, budget):
+    """Underdamped BAOAB, position score."""
+    return _lanes(1, _step_ud, SCORE_POSITION, p, a, S, budget)
+
+
+@_LANE_KERNEL
+def lanes_ud_energy(p, a, S, budget):
+    """Underdamped BAOAB, energy score."""
+    return _lanes(1, _step_ud, SCORE_ENERGY_UNDERDAMPED, p, a, S, budget)
+
+
+@_LANE_KERNEL
+def lanes_ct_projected(p, a, S, budget):
+    """Inertial contact, projected score."""
+    return _lanes(2, _step_ct, SCORE_PROJECTED, p, a, S, budget)
+
+
+@_LANE_KERNEL
+def lanes_ct_position(p, a, S, budget):
+    """Inertial contact, position score."""
+    return _lanes(2, _step_ct, SCORE_POSITION, p, a, S, budget)
+
+
+@_LANE_KERNEL
+def lanes_ct_energy(p, a, S, budget):
+    """Inertial contact, energy score."""
+    return _lanes(2, _step_ct, SCORE_ENERGY_CONTACT, p, a, S, budget)
+
+
+#: the lane kernel of (stepper family, step, score); the inertial families have one step
+#: (keyed 0)
+LANE_KERNELS = {(0, 0, SCORE_POSITION): lanes_od_x_euler, (0, 1, SCORE_POSITION): lanes_od_x_heun,
+                (0, 2, SCORE_POSITION): lanes_od_y_euler, (0, 3, SCORE_POSITION): lanes_od_y_heun,
+                (1, 0, SCORE_POSITION): lanes_ud_position, (1, 0, SCORE_ENERGY_UNDERDAMPED): lanes_ud_energy,
+                (2, 0, SCORE_PROJECTED): lanes_ct_projected, (2, 0, SCORE_POSITION): lanes_ct_position,
+                (2, 0, SCORE_ENERGY_CONTACT): lanes_ct_energy}
+#: the lane state arrays a lane kernel takes (after seeds, lims, fo, ao, ost), in its order
+STATE = ("st", "lf", "li", "si", "sf", "ent_q", "ent_v", "rq", "rv", "rs", "ra", "nrec", "mx", "surv", "ctl",
+         "raw", "zz", "flag", "sw", "srt")
 
 
 def run_lanes(fam: int, step: int, p, q0: float, zA: float, z1: float, N: int, k: int, max_iter: int,
@@ -786,10 +800,7 @@ def run_lanes(fam: int, step: int, p, q0: float, zA: float, z1: float, N: int, k
     steps, mean age of the absorbed, code) and ost (R,) (PENDING ... NO_ENTRY).
     Returns the trajectory-steps of this call; all are done when state["ctl"][2] == 0.
     Any sequence of budgets gives the same numbers."""
-    S = state
+    kernel = LANE_KERNELS[(int(fam), int(step) if fam == 0 else 0, int(p.score))]
     z1m = float(np.nextafter(float(z1), -np.inf))  # sc > z1m is sc >= z1
-    return int(LANE_KERNELS[fam](int(step), p, float(q0), float(zA), float(z1), z1m, int(N), int(k),
-                                 int(max_iter), seeds, lims, S["st"], S["lf"], S["li"], S["si"], S["sf"],
-                                 S["ent_q"], S["ent_v"], S["rq"], S["rv"], S["rs"], S["ra"], S["nrec"],
-                                 S["mx"], S["surv"], fo, ao, ost, S["ctl"], S["raw"], S["zz"], S["flag"], S["sw"],
-                                 S["srt"], np.int64(budget)))
+    a = (float(q0), float(zA), float(z1), z1m, int(N), int(k), int(max_iter))
+    return int(kernel(p, a, (seeds, lims, fo, ao, ost) + tuple(state[name] for name in STATE), np.int64(budget)))

@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from ._version import __version__
+from ._version import __version__, build_label
 from .cli_collapse import collapse, landscape, plot
 from .cli_events import fit_events_command
 from .cli_export import export
@@ -229,9 +229,7 @@ def info(path):
 
 
 def _build(attrs) -> str:
-    """'0.1.0, source 3c39bd5fdd3e' (older files: the version only)."""
-    src = attrs.get("noisecontact_source_sha256")
-    return f"{attrs.get('noisecontact_version')}" + (f", source {str(src)[:12]}" if src else "")
+    return build_label(attrs.get("noisecontact_version"), attrs.get("noisecontact_source_sha256"))
 
 
 def _info_journal(path, s: dict) -> None:

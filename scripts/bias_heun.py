@@ -79,8 +79,11 @@ def main(argv=None):
     cases = [("overdamped", "sphere", 0.5, bkt) for bkt in ((10, 40) if args.quick else (5, 10, 20, 40))]
     if not args.quick:
         cases += [("overdamped", "cone", 0.5, 40), ("overdamped", "sphere", 0.8, 40),
-                  ("contact_overdamped", "sphere", 0.5, 40)]
+                  ("contact_overdamped", "sphere", 0.5, 10), ("contact_overdamped", "sphere", 0.5, 40),
+                  ("contact_overdamped", "sphere", 0.5, 160)]
     kdts = (0.1, 0.05) if args.quick else (0.2, 0.1, 0.05, 0.025)
+    # the coarse step quoted in docs/langevin.md's list of engine facts (Heun at k dt 0.4)
+    coarse = {} if args.quick else {("overdamped", "sphere", 0.5, 5): (0.4,), ("overdamped", "sphere", 0.5, 40): (0.4,)}
     table = Table("Heun + bridge: ln(rate_h / rate) of the discrete chain (Nystrom, exact) against dt",
                   ["model", "geometry", "P/Pc", "barrier/kT", "k dt", "nodes", "ln rate_h/rate",
                    "law -(B/12)<(k dt u''/k)^2>", "harmonic -(B/4)(k dt)^2", "CPU s"],
@@ -96,7 +99,7 @@ def main(argv=None):
             ln_exact = float(contact_log_mfpt(ls, s, np.array([prob.beta]), 0.5)[0])
         else:
             ln_exact = float(contact_overdamped_log_mfpt(ls, s, np.array([prob.beta]), 0.5)[0])
-        for kdt in kdts:
+        for kdt in coarse.get((model, geom, load, bkt), ()) + kdts:
             c0 = time.process_time()
             ln_t, n = heun_chain_log_mfpt(prob, kdt / prob.k_scale, per_sigma=args.per_sigma)
             table.add(model, geom, load, bkt, kdt, n, ln_exact - ln_t, -models.heun_barrier_bias(prob) * kdt**2,

@@ -103,12 +103,13 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
             raise InputError(f"merge: shards of different splittings: {why}")
         # the same version string, other code (it stays 0.1.0 between releases): a merged file
         # must be reproducible by one build. Files from before the source hash skip this.
-        src = _attr(ref, "noisecontact_source_sha256")
-        for h5, p in zip(files[1:], parts[1:]):
-            other = _attr(h5, "noisecontact_source_sha256")
-            if src and other and other != src:
-                raise InputError(f"{p}: written by another noisecontact build ({_part_build(h5)}) than {ref_path} "
-                                 f"({_part_build(ref)}); rerun it with the build of the others, then merge")
+        builds = [(h5, p) for h5, p in zip(files, parts) if _attr(h5, "noisecontact_source_sha256")]
+        for h5, p in builds[1:]:
+            h0, p0 = builds[0]
+            if _attr(h5, "noisecontact_source_sha256") != _attr(h0, "noisecontact_source_sha256"):
+                raise InputError(f"{p}: written by another noisecontact build ({_part_build(h5)}) than {p0} "
+                                 f"({_part_build(h0)}); rerun it with the build of the others, then merge")
+        one_build = len(builds) == len(files)  # else some part's build is unknown: record none
         try:
             method_names = list(ref["results"])
             n_rows = int(_attr(ref, "n_rows"))
@@ -186,7 +187,7 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
 
             attrs = {k: ref.attrs[k] for k in ("format", "format_version", "noisecontact_version", "config",
                                                 "config_sha256", "name", "system", "seed", "n_rows")}
-            if "noisecontact_source_sha256" in ref.attrs:  # the parts' build (checked equal above)
+            if one_build:  # every part's build, checked equal above
                 attrs["noisecontact_source_sha256"] = ref.attrs["noisecontact_source_sha256"]
             attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
             attrs["complete"] = not missing

@@ -61,6 +61,7 @@ class ResultsWriter:
         #: method -> rows committed with status "error" (a runtime failure of that row alone)
         self.failed: dict[str, list[int]] = {m: [] for m in self.methods}
         self.n_resumed = 0
+        self._mixed_build = False  # resumed from a journal that did not record its build
         self.header = {
             "journal_version": JOURNAL_VERSION,
             "format": FORMAT,
@@ -82,7 +83,11 @@ class ResultsWriter:
                              "or a crash while assembling) and cannot be resumed; pass --overwrite to start over")
         if exists and resume and not overwrite:
             self.journal = Journal(self.journal_dir)
-            self._check_header(self.journal.header())
+            old_header = self.journal.header()
+            self._check_header(old_header)
+            # a journal from before the source hash holds rows of an unknown build: the file
+            # then records none rather than this build's
+            self._mixed_build = "noisecontact_source_sha256" not in old_header
             self._lock = self.journal.lock()
             self._load_journal()
             self.discard_partial()  # a half-assembled file from a kill (or a full disk) at the very end
@@ -254,6 +259,8 @@ class ResultsWriter:
             return cache[path][f"r.{rname}.{row}"]
 
         attrs = base_attrs(self.config, self.n_rows)
+        if self._mixed_build:
+            del attrs["noisecontact_source_sha256"]
         complete = all(self._done[m].all() for m in self.methods)
         attrs["complete"] = bool(complete)
         attrs["warnings"] = string_array(sorted(self.warnings))

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+import h5py
 import numpy as np
 import pytest
 from _sweeputil import SMALL, assert_same_results, cli, one_line_error
@@ -263,4 +264,5 @@ def test_resume_of_a_journal_without_a_source_hash(tmp_path, cfg):
     del h["noisecontact_source_sha256"]
     hdr.write_text(json.dumps(h))
     _sweep(cfg, out, resume=True)
-    assert out.exists()
+    with h5py.File(out) as f:  # rows of an unknown build: the file records no build
+        assert "noisecontact_version" in f.attrs and "noisecontact_source_sha256" not in f.attrs

@@ -228,6 +228,17 @@ def test_merge_refuses_mixed_sweeps(tmp_path, shards):
         f.attrs["noisecontact_source_sha256"] = "e" * 64
     line = one_line_error(cli(["merge", parts[0], "b.h5", parts[2], "-o", "all.h5"], tmp_path))
     assert "another noisecontact build" in line and "source eeeeeeeeeeee" in line
+    # a first part without a hash does not hide two others' different builds
+    shutil.copy(parts[0], tmp_path / "nohash.h5")
+    with h5py.File(tmp_path / "nohash.h5", "a") as f:
+        del f.attrs["noisecontact_source_sha256"]
+    line = one_line_error(cli(["merge", "nohash.h5", "b.h5", parts[2], "-o", "all.h5"], tmp_path))
+    assert "another noisecontact build" in line
+    # parts of one build, one of unknown build: merged, and the file records no build
+    r = cli(["merge", "nohash.h5", *parts[1:], "-o", "mixed.h5"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    with h5py.File(tmp_path / "mixed.h5") as f:
+        assert "noisecontact_source_sha256" not in f.attrs
     # shards of a different splitting (2 vs 3 shards)
     cfg = parse_config(SMALL)
     q = _sweep(cfg, tmp_path / "q.h5", shard=ShardSpec(1, 2))

@@ -95,6 +95,16 @@ so that phi is monotone in every column (each cell's phase-space region is conne
   level spacing grows geometrically from EGRID_FINE at E_b (ratio 1 + growth, capped at
   EGRID_COARSE x growth / EGRID_GROWTH, so that halving the growth halves every spacing)
   and the x-cells are graded geometrically toward x1.
+* the start energy phi(x2) = 0 (the well bottom; the punch wall): the levels are also graded
+  geometrically toward it, from EGRID_FINE_START (the spacing is the smallest of the two
+  geometric laws and the cap), in the full solve only (above CORE_BARRIER the core solve
+  imposes g = 1 there and the start does not enter).  The start's Maxwell density
+  e^-E / |w| is singular where the bands turn, and T varies fastest with E at the bottom;
+  with the levels graded toward E_b only, the few coarse bottom levels carried most of the
+  growth error at low barriers and the growth order was 1.0-1.7 and irregular (punch,
+  omega_b tau_L = 100, 1 kT, 240 x-cells, changes per halving 0.16 -> 0.02: 1.2e-2, 7.2e-3,
+  2.9e-3; graded: 3.2e-3, 1.0e-3, 2.1e-4), so the four solves now meet 1e-3 at 1 and 5 kT
+  at weak friction without growth halvings (docs/rates.md, "Start grading").
 * the start (x2, Maxwell velocities): per band the Maxwell probability of its energies at
   x2, on the band's cells in the two columns around x2 with the linear weights of the
   cells' own measure centroids (x2 is a face; at the punch wall, extrapolated from the last
@@ -102,8 +112,10 @@ so that phi is monotone in every column (each cell's phase-space region is conne
   phi next to x2: that was the MFPT's dominant x error at low barriers (sphere, 1 kT,
   omega_b tau_L = 100: the x-halving change fell from 2.5e-3 to 2.4e-4).
 * measured orders: x second order or better (ratios 4.4-9 per halving; 2.9 at the punch
-  wall), growth 0.8-1.7 and not a fixed power (the saddle corner, the first-order cells
-  next to the turning points): the growth order is measured per point
+  wall); growth ~2 at weak friction and low barriers with the start grading (ratios 3.1-5.7
+  per halving), lower and irregular at omega_b tau_L = 3 (the first-order cut cells next to
+  the turning points, where g varies along the column at fixed E) and at 20-40 kT (the
+  saddle corner): not a fixed power, so the growth order is measured per point
   (`_energy_grid_extrapolation`).
 
 Accuracy (rate error estimate `rel_error`, checked against solves at 2x resolution in
@@ -138,6 +150,7 @@ WEAK_FRICTION = 3.0  # omega_b tau_L from which the energy grid is used (see `us
 CORE_BARRIER = 16.0  # above this barrier (kT) the core solve is used
 CORE_DEPTH = 14.0  # kT below the barrier where g = 1 is imposed
 EGRID_FINE = 1e-4  # energy grid: finest level spacing at E_b (kT) and x-grading scale at x1
+EGRID_FINE_START = 1e-3  # energy grid: finest level spacing at the start energy phi(x2) = 0 (kT; full solve)
 EGRID_COARSE = 0.3  # energy grid: largest level spacing (kT) at growth EGRID_GROWTH (scales with it)
 EGRID_NX = 240  # energy grid: x-cells at resolution 1
 EGRID_GROWTH = 0.08  # energy grid: geometric growth of the level spacing away from E_b
@@ -618,8 +631,14 @@ class _EnergyGrid:
         # geometric toward E_b (ratio 1 + growth) from EGRID_FINE, capped at EGRID_COARSE:
         # near the saddle the separatrix layer is a function of (E - E_b) / |x - x1|
 
+        # ... and geometric toward the start energy phi(x2) = 0, where the start's Maxwell density
+        # (e^-E / |w|) is singular at the turning points and T varies fastest with E; only where
+        # the start enters the solve (the full solve: at higher barriers the core solve imposes
+        # g = 1 there and those levels would only add cells)
+        fine_start = EGRID_FINE_START if top <= CORE_BARRIER else math.inf
+
         def step(E):
-            return min(coarse, fine + growth * abs(E - top))
+            return min(coarse, fine + growth * abs(E - top), fine_start + growth * abs(E))
 
         up, E = [top], top
         while E < self.E_hi:
@@ -1158,12 +1177,14 @@ def underdamped_cpu_seconds(damping_ratio, barrier_kT=None, wall: bool = False) 
     Measured (scripts/bench_underdamped.py; the 84-point table of docs/rates.md at 7bfaf25,
     load 1-2, times the ratio 0.62-0.77 of this solver to that one measured side by side):
     omega_b tau_L < 3, four (x, w) solves: mean 3.0-3.6 s (1.4-6.2) -> 3 s (punch 3.5 s);
-    energy grid above 10 kT (growth 0.08, rarely halved): mean 6.2-7.1 s -> 5 s; at or below
-    10 kT (growth 0.04, halved where the estimate asks): sphere and cone mean 15-17 s -> 11 s,
-    the flat punch (wall start, halved to 0.01 at omega_b tau_L >= 10) mean 32 s -> 23 s.
-    Without barrier_kT every energy-grid row takes the low-barrier value."""
+    energy grid above 10 kT (growth 0.08, rarely halved): mean 6.2-7.1 s -> 5 s.  At or below
+    10 kT (growth 0.04; with the start grading no halvings except at omega_b tau_L = 3 and
+    1 kT), measured side by side at load 2.5-4.4 (~1.3-1.5x a quiet core; docs/rates.md,
+    "Start grading"): sphere and cone 4.3-6.1 s (12 s for the cone at 3 and 1 kT) -> 6 s,
+    the flat punch 6.0-9.7 s (21 s at 3 and 1 kT) -> 9 s (were 11 s and 23 s with the
+    halvings).  Without barrier_kT every energy-grid row takes the low-barrier value."""
     r = np.asarray(damping_ratio, dtype=float)
     b = np.broadcast_to(np.asarray(0.0 if barrier_kT is None else barrier_kT, dtype=float), r.shape)
     low = b <= EGRID_LOW_BARRIER
-    egrid = np.where(low, 23.0 if wall else 11.0, 5.0)
+    egrid = np.where(low, 9.0 if wall else 6.0, 5.0)
     return np.where(uses_energy_grid(r), egrid, 3.5 if wall else 3.0)

@@ -64,17 +64,17 @@ def test_mfpt_contact_inertial_is_refused_with_its_reason():
 
 def test_mfpt_underdamped_cost_follows_the_measured_cpu_per_row():
     # underdamped_cpu_seconds (the dry run's and auto's estimate): 3 s per (x, w) row (3.5 at
-    # the punch), 5 s per energy-grid row above 10 kT, 11 s at or below (23 s at the punch,
-    # whose low barriers halve the growth to 0.01); the method passes barrier and wall through
+    # the punch), 5 s per energy-grid row above 10 kT, 6 s at or below (9 s at the punch: its
+    # wall start; the growth is no longer halved there); the method passes barrier and wall through
     from noisecontact.rates.underdamped_mfpt import underdamped_cpu_seconds
 
     r = np.array([0.1, 1.0, 10.0, 100.0, 100.0])
     b = np.array([5.0, 40.0, 40.0, 20.0, 1.0])
-    assert underdamped_cpu_seconds(r, b).tolist() == [3.0, 3.0, 5.0, 5.0, 11.0]
-    assert underdamped_cpu_seconds(r, b, wall=True).tolist() == [3.5, 3.5, 5.0, 5.0, 23.0]
-    assert underdamped_cpu_seconds(r).tolist() == [3.0, 3.0, 11.0, 11.0, 11.0]
+    assert underdamped_cpu_seconds(r, b).tolist() == [3.0, 3.0, 5.0, 5.0, 6.0]
+    assert underdamped_cpu_seconds(r, b, wall=True).tolist() == [3.5, 3.5, 5.0, 5.0, 9.0]
+    assert underdamped_cpu_seconds(r).tolist() == [3.0, 3.0, 6.0, 6.0, 6.0]
     m = get_method("mfpt_underdamped")
-    for geometry, low in (("sphere", 11.0), ("flat", 23.0)):
+    for geometry, low in (("sphere", 6.0), ("flat", 9.0)):
         cfg = build_config(geometry, particle={"tau_L": 0.01}, load=[0.5], noise={"barrier_over_kT": [1.0, 20.0]},
                            method=["mfpt_underdamped"])
         assert np.asarray(m.cost(cfg, cfg.grid())).tolist() == [low, 5.0], geometry

@@ -142,11 +142,11 @@ def test_bad_ramp_configs_name_the_key(text, key):
     assert str(exc.value).split(":")[0] == key, str(exc.value)
 
 
-@pytest.mark.parametrize("geometry, per_eval", [("sphere", 11.0), ("flat", 23.0)])
+@pytest.mark.parametrize("geometry, per_eval", [("sphere", 6.0), ("flat", 9.0)])
 def test_underdamped_ramp_cost_is_the_low_barrier_one(geometry, per_eval):
     # ramp_exact on mfpt_underdamped: its rate evaluations run from the start load to Pc, most
-    # of them below 10 kT, so every energy-grid row is charged the low-barrier solve (11 s;
-    # 23 at the punch) whatever the barrier at the start (20 kT: it was charged 5 s)
+    # of them below 10 kT, so every energy-grid row is charged the low-barrier solve (6 s;
+    # 9 at the punch) whatever the barrier at the start (20 kT: it was charged 5 s)
     from noisecontact.methods.ramp import RAMP_EXACT
     from noisecontact.rates.ramp import ORDER, PANELS, PILOT
     from noisecontact.rates.common import contact_scales

@@ -359,29 +359,49 @@ def test_energy_grid_adaptive_skips_only_unused_half_x_solves():
     assert skipped > 0  # at least one model halves more than once
 
 
-def test_energy_grid_adaptive_growth_meets_its_estimate_at_1kT():
-    # sphere, omega_b tau_L = 100, 1 kT: growth-limited (changes 4.7e-3, 2.7e-3, 9.8e-4,
-    # 3.1e-4, 1.3e-4 per halving from 0.16 to 0.005 at 240 x-cells).  Reference: ln T_a =
-    # 3.393806 +- 2.2e-4, the extrapolation from 240 x-cells and growth 0.005-0.02 (solves
-    # up to 20x the cells of these; the study in docs/rates.md).  From 120 x-cells and growth
-    # 0.08 (resolution 0.5) with a 130 000-cell cap the growth is halved twice, to 0.02 (eight
-    # solves: the half-x solve at the intermediate 0.04 is not skipped, the x part measured at
-    # 0.08 is above half the tolerance): the estimate falls from
-    # 6.6e-3 to 8.5e-4 (measured error 2.1e-3 -> 3.7e-5; ~6 CPU s) and covers the reference
-    # before and after
-    ls, a, beta, eps = _problem("sphere", 0.5, 1.0, 100.0)
+def _egrid_memo(geo, barrier, r):
+    ls, a, beta, eps = _problem(geo, 0.5, barrier, r)
     args = (a.coeffs[0], a.x1[0], a.x2[0], 0.5 * a.x1[0], ls.x_wall, beta, eps)
     memo = {}
 
     def solve(nx, g):
-        if (nx, g) not in memo:
+        key = (nx, g, U.EGRID_FINE_START)
+        if key not in memo:
             G = U._EnergyGrid(*args, nx, g)
-            memo[nx, g] = (U._solve_energy_grid(G, False), G.N)
-        return memo[nx, g]
+            memo[key] = (U._solve_energy_grid(G, False), G.N)
+        return memo[key]
 
-    fixed, g0 = U._energy_grid_adaptive(solve, 120, 0.08, False, ("log_mfpt",), None, 130_000)
+    return solve, memo
+
+
+def test_energy_grid_meets_its_estimate_at_1kT_without_halvings():
+    # sphere, omega_b tau_L = 100, 1 kT, the growth-limited end.  Reference: ln T_a = 3.393806
+    # +- 2.2e-4 (extrapolated from 240 x-cells and growth 0.005-0.02 with the levels graded
+    # toward E_b only, solves up to 20x the cells of these; docs/rates.md).  With the levels
+    # also graded toward the start energy, the four solves from 120 x-cells at growth 0.08
+    # (resolution 0.5) give an estimate of 4.0e-4 and a value 1.0e-5 from it (graded toward E_b only:
+    # 6.6e-3 and 2.1e-3, and two growth halvings to reach 8.5e-4)
+    solve, memo = _egrid_memo("sphere", 1.0, 100.0)
     adapt, g1 = U._energy_grid_adaptive(solve, 120, 0.08, False, ("log_mfpt",), 1e-3, 130_000)
-    assert g0 == 0.08 and g1 == 0.02 and len(memo) == 8  # (60, 0.04) decides the x part at 0.04
-    assert adapt["log_mfpt"][1] < min(1e-3, 0.3 * fixed["log_mfpt"][1])
-    for v, est in (fixed["log_mfpt"], adapt["log_mfpt"]):
-        assert abs(v - 3.393806) < est + 2.2e-4, (v - 3.393806, est)
+    v, est = adapt["log_mfpt"]
+    assert g1 == 0.08 and len(memo) == 4 and est < 1e-3, (g1, est)
+    assert abs(v - 3.393806) < est + 2.2e-4, (v - 3.393806, est)
+
+
+def test_energy_grid_growth_order_at_the_punch_1kT():
+    # flat punch, omega_b tau_L = 100, 1 kT (start at the wall, the hardest growth point): the
+    # change per growth halving at 120 x-cells, 0.32 -> 0.16 -> 0.08.  Measured: 9.9e-3, 3.0e-3 (ratio 3.3;
+    # 240 x-cells, 0.16 -> 0.02: ratios 3.1, 4.9, order ~2).  With the levels graded toward
+    # E_b only (EGRID_FINE_START = inf, the previous scheme): 2.5e-2, 1.2e-2 (ratio 2.0; at
+    # 240 x-cells 1.7, 2.5)
+    solve, _ = _egrid_memo("flat", 1.0, 100.0)
+    v = [solve(120, g)[0].log_mfpt for g in (0.32, 0.16, 0.08)]
+    d1, d2 = v[1] - v[0], v[2] - v[1]
+    assert 2.8 < d1 / d2 < 6.0 and abs(d2) < 4e-3, (d1, d2)
+    old = U.EGRID_FINE_START
+    try:
+        U.EGRID_FINE_START = math.inf
+        w = [solve(120, g)[0].log_mfpt for g in (0.16, 0.08)]
+    finally:
+        U.EGRID_FINE_START = old
+    assert abs(w[1] - w[0]) > 2.0 * abs(d2), (w[1] - w[0], d2)

@@ -265,6 +265,26 @@ PENDING, DONE, OVERFLOW, NO_ENTRY = 0, 1, 2, 3
 N_CTL = 4
 #: sweeps narrower than this take the scalar lane loop (`_lanes`)
 NARROW = 16
+#: fewest live lanes swept in a full vector (`_width`, the kernels with `wide`): below,
+#: the scalar loop on the live lanes alone costs less than NARROW lanes in the vector loop
+MIN_WIDE = 6
+
+
+@nb.njit(inline="always")
+def _width(wide, live, Le):
+    """The swept width for `live` lanes among the first Le.  wide: a multiple of NARROW
+    (the vector loop's width, no scalar remainder) down to MIN_WIDE live lanes, the live
+    lanes alone below (measured side by side, 20 replicas in 16 lanes at 12 kT, outputs
+    identical: overdamped in x 1.32x, underdamped 1.65x the other rule); else max(live,
+    8) once at most half the lanes live (in y and the inertial contact model that rule
+    was the faster: the wide one ran at 0.86x and 0.81x)."""
+    if wide:
+        if live < MIN_WIDE:
+            return live
+        return min(Le, NARROW * ((live + NARROW - 1) // NARROW))
+    if live * 2 <= Le and Le > 8:
+        return max(live, 8)
+    return Le
 
 
 def new_replica_lanes(L: int, n_slots: int, N: int, nc: int, cap: int):
@@ -551,8 +571,9 @@ def _lane_sweep(fam, move, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws,
     not flagged took a plain step (no event: the step is committed here); a flagged lane
     keeps its old walker for the event pass.  Literal fam and kind and the step function
     `move` (a `_step_*`): the lane loop has no branch (selects only).  The per-lane
-    arrays are rows of the lane state.  The underdamped family steps from the carry (cf, ck: `_carry` at q) and leaves the carry
-    at the new point (a flagged lane's event recomputes it: `_set_carry`)."""
+    arrays are rows of the lane state.  The underdamped family steps from the carry (cf,
+    ck: `_carry` at q) and leaves the carry at the new point (a flagged lane's event
+    recomputes it: `_set_carry`)."""
     nslow = 0
     for l in range(Le):  # the normals (the generators fuse into one vector loop)
         r, z, slow = ziggurat_fast(st, l)
@@ -592,9 +613,9 @@ def _lane_sweep(fam, move, kind, p, q0, den, z1m, st, raw, wz, flag, wq, wv, ws,
 
 
 @nb.njit(cache=True, _nrt=NO_NRT)
-def _compact(st, lf, li, Le):
+def _compact(wide, st, lf, li, Le):
     """Move the live lanes (not IDLE) among the first Le to the front (each with its
-    generator, walker and slot); returns the new swept width max(live, 8)."""
+    generator, walker and slot); returns the new swept width (`_width`)."""
     j = 0
     for l in range(Le):
         if li[L_MODE, l] != IDLE:
@@ -606,7 +627,7 @@ def _compact(st, lf, li, Le):
                 for w in range(N_LI):
                     li[w, j], li[w, l] = li[w, l], li[w, j]
             j += 1
-    return max(j, min(8, Le))
+    return _width(wide, j, Le)
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nrt=NO_NRT)
@@ -658,8 +679,9 @@ def _record(l, fam, p, sw, lf, li, si, rq, rv, rs, ra, nrec):
 
 
 @nb.njit(inline="always", error_model="numpy", fastmath=EXACT_MATH)
-def _lanes(fam, move, kind, p, a, S, budget):
-    """The lane loop of one (stepper family, step function `move`, score), all literal:
+def _lanes(fam, move, kind, wide, p, a, S, budget):
+    """The lane loop of one (stepper family, step function `move`, score, width rule
+    `wide`: `_width`), all literal:
     sweeps, each followed by the events of its flagged lanes in lane order (a record inline, anything
     else by `_event`; the underdamped carry recomputed after either), until every replica
     is done or `budget` lane-steps are spent; the swept width shrinks (`_compact`) as
@@ -710,8 +732,8 @@ def _lanes(fam, move, kind, p, a, S, budget):
                            sf, ent_q, ent_v, rq, rv, rs, ra, nrec, mx, surv, srt, fo, ao, ost, ctl)
                 if fam == 1:
                     _set_carry(l, p, lf)
-        if ctl[2] > 0 and ctl[2] * 2 <= Le and Le > 8:
-            Le = _compact(st, lf, li, Le)
+        if ctl[2] > 0 and _width(wide, ctl[2], Le) < Le:
+            Le = _compact(wide, st, lf, li, Le)
     ctl[3] = Le
     return steps
 
@@ -728,55 +750,55 @@ _LANE_KERNEL = nb.njit(cache=True, error_model="numpy", fastmath=EXACT_MATH, _nr
 @_LANE_KERNEL
 def lanes_od_x_euler(p, a, S, budget):
     """Overdamped in x, Euler (step 0), position score."""
-    return _lanes(0, _step_od_x_euler, SCORE_POSITION, p, a, S, budget)
+    return _lanes(0, _step_od_x_euler, SCORE_POSITION, True, p, a, S, budget)
 
 
 @_LANE_KERNEL
 def lanes_od_x_heun(p, a, S, budget):
     """Overdamped in x, Heun (step 1), position score."""
-    return _lanes(0, _step_od_x_heun, SCORE_POSITION, p, a, S, budget)
+    return _lanes(0, _step_od_x_heun, SCORE_POSITION, True, p, a, S, budget)
 
 
 @_LANE_KERNEL
 def lanes_od_y_euler(p, a, S, budget):
     """Overdamped in y, Euler (step 2), position score."""
-    return _lanes(0, _step_od_y_euler, SCORE_POSITION, p, a, S, budget)
+    return _lanes(0, _step_od_y_euler, SCORE_POSITION, False, p, a, S, budget)
 
 
 @_LANE_KERNEL
 def lanes_od_y_heun(p, a, S, budget):
     """Overdamped in y, Heun (step 3), position score."""
-    return _lanes(0, _step_od_y_heun, SCORE_POSITION, p, a, S, budget)
+    return _lanes(0, _step_od_y_heun, SCORE_POSITION, False, p, a, S, budget)
 
 
 @_LANE_KERNEL
 def lanes_ud_position(p, a, S, budget):
     """Underdamped BAOAB, position score."""
-    return _lanes(1, _step_ud, SCORE_POSITION, p, a, S, budget)
+    return _lanes(1, _step_ud, SCORE_POSITION, True, p, a, S, budget)
 
 
 @_LANE_KERNEL
 def lanes_ud_energy(p, a, S, budget):
     """Underdamped BAOAB, energy score."""
-    return _lanes(1, _step_ud, SCORE_ENERGY_UNDERDAMPED, p, a, S, budget)
+    return _lanes(1, _step_ud, SCORE_ENERGY_UNDERDAMPED, True, p, a, S, budget)
 
 
 @_LANE_KERNEL
 def lanes_ct_projected(p, a, S, budget):
     """Inertial contact, projected score."""
-    return _lanes(2, _step_ct, SCORE_PROJECTED, p, a, S, budget)
+    return _lanes(2, _step_ct, SCORE_PROJECTED, False, p, a, S, budget)
 
 
 @_LANE_KERNEL
 def lanes_ct_position(p, a, S, budget):
     """Inertial contact, position score."""
-    return _lanes(2, _step_ct, SCORE_POSITION, p, a, S, budget)
+    return _lanes(2, _step_ct, SCORE_POSITION, False, p, a, S, budget)
 
 
 @_LANE_KERNEL
 def lanes_ct_energy(p, a, S, budget):
     """Inertial contact, energy score."""
-    return _lanes(2, _step_ct, SCORE_ENERGY_CONTACT, p, a, S, budget)
+    return _lanes(2, _step_ct, SCORE_ENERGY_CONTACT, False, p, a, S, budget)
 
 
 #: the lane kernel of (stepper family, step, score); the inertial families have one step

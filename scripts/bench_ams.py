@@ -11,13 +11,18 @@ the paper's sphere at P/Pc = 0.5, absorbing at 0.5 a1, dt: auto:
   its ratio to the brute-force engine, the wall and CPU time, and the deviation from the
   exact rate in units of the reported error (mfpt, mfpt_contact's overdamped quadrature,
   mfpt_underdamped; the inertial contact model has none);
+* both timed in interleaved rounds (brute force, AMS, brute force, AMS, ..., one more
+  brute force; `--rounds`, AMS on seeds 11, 12, ...): the speeds are the medians over
+  the rounds, the ratio the median of each AMS round against the mean of the brute-force
+  rounds either side, each with its spread (max / min over the rounds); steps, replicas,
+  wall, error and deviation are those of the first AMS round (seed 11);
 * the hard point: 25 kT_eff on the underdamped model, 5%, the replicas spread over a
   process pool of every core (`sweep` with one row does this): wall, CPU-s of all
   processes, and the load average.
 
-Usage: python scripts/bench_ams.py [--quick] [--json PATH]
-(--quick: the hard point over the pool only, not also on one worker; < 3 min on an idle
-2-core machine.)
+Usage: python scripts/bench_ams.py [--quick] [--rounds R] [--json PATH]
+(--quick: the hard point over the pool only, not also on one worker, and 3 rounds (else
+5); ~3-4 min on an idle 2-core machine.)
 """
 from __future__ import annotations
 
@@ -111,34 +116,57 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="the hard point over the pool only")
     ap.add_argument("--models", default=",".join(MODELS))
     ap.add_argument("--workers", type=int, default=None, help="pool of the hard point (default: every core)")
+    ap.add_argument("--rounds", type=int, default=None, help="interleaved brute-force / AMS rounds "
+                    "(default: 3 with --quick, else 5)")
     add_json_option(ap, __file__)
     a = ap.parse_args(argv)
     record = BenchRecord(__file__, a, __doc__)
     bk, target = 20.0, 0.05
     hard_bk, hard_target = 25.0, 0.05
     workers = a.workers or default_workers()
+    rounds = a.rounds if a.rounds is not None else (3 if a.quick else 5)
+    if rounds < 1:
+        ap.error(f"--rounds: {rounds} is out of range; allowed >= 1")
     table = Table(f"AMS (replicas in lanes) against the brute-force engine, same run: sphere, P/Pc = 0.5, "
                   f"AMS at {bk:g} kT of the model's temperature to {target:.0%}",
-                  ["model", "brute force M steps/CPU-s", "AMS M steps/CPU-s", "AMS / brute force",
-                   "AMS steps", "replicas", "AMS wall (s)", "AMS CPU (s)", "AMS error", "(AMS - exact) / se"],
-                  ["", ".1f", ".1f", ".2f", ".3g", "d", ".1f", ".1f", ".3f", "+.2f"], align=list("lrrrrrrrrr"))
+                  ["model", "brute force M steps/CPU-s", "spread", "AMS M steps/CPU-s", "spread",
+                   "AMS / brute force", "spread", "AMS steps", "replicas", "AMS wall (s)", "AMS CPU (s)", "AMS error",
+                   "(AMS - exact) / se"],
+                  ["", ".1f", ".2f", ".1f", ".2f", ".2f", ".2f", ".3g", "d", ".1f", ".1f", ".3f", "+.2f"],
+                  align=list("lrrrrrrrrrrrr"),
+                  notes=[f"medians over {rounds} interleaved rounds (brute force, AMS, ..., brute force); spread: "
+                         "max / min over the rounds; the ratio is each AMS round against the mean of the "
+                         "brute-force rounds either side; steps ... deviation: the first AMS round (seed 11)"])
     facts = {}
     for model in a.models.split(","):
         # warm-up (compile or load the cached kernels) outside the timings
         run_ams(config(model, 4.0, 0.5))
         bb, bt = BF_ROW[model]
         run_bf(config(model, bb, 0.3, "langevin"))
-        b, bcpu, _bw, _ = timed(lambda: run_bf(config(model, bb, bt, "langevin")))
-        bf = b["n_steps"] / bcpu
-        cfg = config(model, bk, target)
-        r, cpu, wall, _ = timed(lambda: run_ams(cfg))
+        bf_cfg = config(model, bb, bt, "langevin")
+
+        def brute():
+            b, bcpu, _bw, _ = timed(lambda: run_bf(bf_cfg))
+            return b["n_steps"] / bcpu
+
+        bfs, sps, first = [brute()], [], None
+        for i in range(rounds):
+            cfg = config(model, bk, target, seed=11 + i)
+            r, cpu, wall, _ = timed(lambda: run_ams(cfg))
+            sps.append(r["n_steps"] / cpu)
+            bfs.append(brute())
+            if first is None:
+                first = (cfg, r, cpu, wall)
+        cfg, r, cpu, wall = first
+        ratios = [s / (0.5 * (bfs[i] + bfs[i + 1])) for i, s in enumerate(sps)]
         ex = exact_log_rate(model, cfg)
         dev = (r["log_rate"] - ex) / r["log_rate_stderr"] if math.isfinite(ex) else math.nan
-        sps = r["n_steps"] / cpu
-        table.add(model, bf / 1e6, sps / 1e6, sps / bf, r["n_steps"], int(r["n_replicas"]), wall, cpu,
-                  r["log_rate_stderr"], dev)
-        facts[model] = dict(bf_steps_per_cpu_s=bf, ams_steps_per_cpu_s=sps, ratio=sps / bf, ams_wall_s=wall,
-                            ams_cpu_s=cpu, deviation_se=dev)
+        bf, ams_sps, ratio = float(np.median(bfs)), float(np.median(sps)), float(np.median(ratios))
+        table.add(model, bf / 1e6, max(bfs) / min(bfs), ams_sps / 1e6, max(sps) / min(sps), ratio,
+                  max(ratios) / min(ratios), r["n_steps"], int(r["n_replicas"]), wall, cpu, r["log_rate_stderr"], dev)
+        facts[model] = dict(bf_steps_per_cpu_s=bf, ams_steps_per_cpu_s=ams_sps, ratio=ratio, ams_wall_s=wall,
+                            ams_cpu_s=cpu, deviation_se=dev, rounds=rounds, bf_rounds=bfs, ams_rounds=sps,
+                            ratio_rounds=ratios)
         print(table.markdown().splitlines()[-1], f"load {os.getloadavg()[0]:.1f}", flush=True)
     print(table.markdown())
     tables = [table]

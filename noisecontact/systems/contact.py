@@ -34,6 +34,15 @@ BARRIER_OVER_KT_RANGE = (1e-6, 5000.0)
 #: step budget): exp(709) is the largest double, 600 leaves room for the prefactor
 STOCHASTIC_MAX_BARRIER_OVER_KT = 600.0
 STOCHASTIC_METHODS = ("langevin", "ams")
+#: the `langevin.model`s of eq. A4, whose own temperature is kT_c = m K c_f / (2 a0) =
+#: kT_eff c_f / (a0 tau_L) (rates/contact_mfpt.py), not kT_eff: the cap above does not bound them
+CONTACT_MODELS = ("contact", "contact_overdamped")
+#: ln(T / tau_c), T the exact MFPT of contact_overdamped (the inertial model's T_pred is 3 T), that
+#: the Langevin-type methods can handle with a contact model: they form T as a float
+#: (langevin/models.py), which overflows at ln T = 709.78 (the paper's sphere and c_f: barrier_over_kT
+#: 78.2 at P/Pc 0.05 .. 68.9 at 0.99, i.e. ~1250 .. 1130 kT_c); 600 leaves the factor e^109 for
+#: t_max = 50 T and the step budgets, as STOCHASTIC_MAX_BARRIER_OVER_KT does for the other models
+CONTACT_MAX_LOG_MFPT = 600.0
 
 
 def read_range(raw, path: str, bounds: tuple, unit: str = "") -> float:
@@ -218,12 +227,93 @@ def parse_contact_system(raw: Mapping, methods) -> ContactSetup:
     barriers = landscape.energy_scale * landscape.reduced_barrier(s)
     if damping_kind is None:
         check_barrier_over_kT(noise_kind, noise_values, barriers, s, 0.5 * m * tau_L, methods)
+        tau = tau_L
     else:
         tau = _check_damping_tau(setup)
         # barrier / (kT_eff / K) of every (load, damping value): kT_eff = m K tau_L / 2 per row
         check_barrier_over_kT(noise_kind, noise_values, (barriers[:, None] / (0.5 * m * tau)).ravel(),
                               np.repeat(s, tau.shape[1]), 1.0, methods)
+        barriers = barriers[:, None]
+        s = np.broadcast_to(s[:, None], tau.shape)
+    check_contact_model_time_scale(raw, methods, setup, noise_kind, noise_values, s, barriers, tau)
     return setup
+
+
+def _contact_model_users(raw: Mapping, methods):
+    """(model, the methods that build its Langevin problems) when `langevin.model` is a contact
+    model, else (None, []).  `auto` builds them only for a model without an exact solver."""
+    lang = raw.get("langevin")
+    model = lang.get("model") if isinstance(lang, Mapping) else None
+    if model not in CONTACT_MODELS or not any(m in methods for m in (*STOCHASTIC_METHODS, "auto")):
+        return None, []
+    from ..langevin.models import MODELS
+
+    users = [m for m in methods if m in STOCHASTIC_METHODS]
+    if "auto" in methods and MODELS[model].exact_method is None:
+        users.append("auto")
+    return model, users
+
+
+def _sig4(x: float, up: bool) -> float:
+    """x rounded to 4 significant digits toward the allowed side (so the printed bound is allowed)."""
+    q = 10.0 ** (math.floor(math.log10(x)) - 3)
+    return (math.ceil(x / q) if up else math.floor(x / q)) * q
+
+
+def check_contact_model_time_scale(raw: Mapping, methods, setup, kind: str, values, s, barriers, tau,
+                                   at: str | None = None) -> None:
+    """ConfigError unless ln(T / tau_c) <= CONTACT_MAX_LOG_MFPT at every load when a Langevin-type
+    method runs a contact model (`langevin.model: contact | contact_overdamped`; eq. A4,
+    docs/physics.md, "The models in the code's units").  T is their exact overdamped MFPT at the
+    row's own temperature kT_c (rates/contact_mfpt.py), the time scale langevin/models.py forms as
+    a float.  Only the coldest noise value of each load (and damping value) is evaluated: ln T grows
+    with beta_c.  `s`, `barriers` (J) and `tau` (s) broadcast to one entry per (load, damping);
+    `at` names the load in the message (default "P/Pc = <s>")."""
+    model, users = _contact_model_users(raw, methods)
+    if not users:
+        return
+    from ..langevin.options import parse_langevin
+    from ..rates.contact_mfpt import contact_overdamped_log_mfpt, contact_overdamped_scales
+
+    opts = parse_langevin(raw["langevin"])
+    values = np.asarray(values, dtype=float)
+    v = values.min() if kind == "K" else values.max()  # the coldest row of each load
+    s, barriers, tau = (np.ravel(a) for a in np.broadcast_arrays(s, barriers, tau))
+    K = noise_to_K(kind, np.full(s.size, v), lambda: barriers, setup.m, tau)
+    ls, ito = setup.landscape, opts.interpretation == "ito"
+
+    def log_T(ss, beta_c):
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return contact_overdamped_log_mfpt(ls, ss, beta_c, setup.absorb_at, ito=ito)
+
+    beta_c = np.asarray(contact_overdamped_scales(setup, opts, K)[0], dtype=float)
+    lt = log_T(s, beta_c)
+    cap = CONTACT_MAX_LOG_MFPT
+    if np.all(lt <= cap):
+        return
+    i = int(np.argmax(np.where(lt <= cap, -np.inf, np.nan_to_num(lt, nan=np.inf))))
+    name = kind
+    allowed = ""
+    if np.isfinite(lt[i]):
+        # the largest beta_c at this load within the cap (bisection in ln beta_c; ln T grows with it),
+        # as a bound on the user's noise value: beta_c ~ barrier_over_kT ~ inv_K ~ 1 / K
+        lo, hi = math.log(beta_c[i]) - math.log(lt[i] / cap) - 2.0, math.log(beta_c[i])
+        if log_T(s[i:i + 1], np.array([math.exp(lo)]))[0] <= cap:
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if log_T(s[i:i + 1], np.array([math.exp(mid)]))[0] <= cap else (lo, mid)
+            r = math.exp(lo) / beta_c[i]
+            allowed = (f"; allowed there: {name} >= {_sig4(v / r, up=True):.4g} m^2/s^3" if kind == "K" else
+                       f"; allowed there: {name} <= {_sig4(v * r, up=False):.4g}"
+                       f"{' s^3/m^2' if kind == 'inv_K' else ''}")
+    which = ("smallest " if kind == "K" else "largest ") if values.size > 1 else ""
+    unit = {"K": " m^2/s^3", "inv_K": " s^3/m^2", "barrier_over_kT": ""}[kind]
+    kT_c = setup.m * K[i] * opts.friction_length / (2.0 * ls.length_scale)
+    raise ConfigError(f"sweep.noise.{kind}",
+                      f"the {which}value {v:.6g}{unit} at {at or f'P/Pc = {s[i]:.6g}'} gives langevin.model {model} "
+                      f"(barrier {barriers[i] / kT_c:.4g} kT_c, its own temperature kT_c = m K c_f / (2 a0)) "
+                      f"the time scale ln(T/tau_c) = {lt[i]:.4g}, above {cap:g}, the largest method {users[0]} "
+                      f"can handle (it forms T as a float){allowed}; mfpt_contact has no such limit")
 
 
 #: the range of the damping axis values: tau_L in s, omega_b tau_L dimensionless

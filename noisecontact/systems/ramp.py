@@ -31,10 +31,12 @@ from typing import Mapping
 
 import numpy as np
 
+from ..contact.base import SMALLEST_REDUCED_LOAD
 from ..errors import ConfigError
 from ..readers import check_keys, noise_to_K, read_choice, read_float, read_one_of, read_values
 from ..rows import TaskRows, check_grid_size, grid_indices
-from .contact import ContactSetup, check_barrier_over_kT, parse_contact_particle, parse_contact_system, parse_noise
+from .contact import (ContactSetup, check_barrier_over_kT, check_contact_model_time_scale, parse_contact_particle,
+                      parse_contact_system, parse_noise)
 
 #: constant-load rate methods `ramp_exact` can integrate (ramp.rate_method)
 RAMP_RATE_METHODS = ("mfpt", "mfpt_contact", "mfpt_underdamped", "kramers")
@@ -197,4 +199,8 @@ def parse_ramp_system(raw: Mapping, methods) -> RampSetup:
     s0 = np.array([setup.s0])
     barrier = landscape.energy_scale * landscape.reduced_barrier(s0)
     check_barrier_over_kT(noise_kind, noise_values, barrier, s0, 0.5 * m * tau_L, methods)
+    # the pulls' problems are built down to the start load, where a row's time scale is largest
+    check_contact_model_time_scale(raw, methods, setup, noise_kind, noise_values,
+                                   np.maximum(s0, SMALLEST_REDUCED_LOAD), barrier, tau_L,
+                                   at=f"the start load P0/Pc = {setup.s0:.6g}")
     return setup

@@ -96,7 +96,7 @@ import time  # noqa: E402
 from noisecontact import readers  # noqa: E402
 from noisecontact.methods.table import get_method  # noqa: E402
 from noisecontact.systems import contact as contact_system  # noqa: E402
-from noisecontact.testing import Verbatim, config_yaml, rolling_yaml  # noqa: E402
+from noisecontact.testing import Verbatim, config_yaml, ramp_yaml, rolling_yaml  # noqa: E402
 
 
 def _laughs(levels: int) -> str:
@@ -125,6 +125,25 @@ BAD_CONFIGS = [
     ("barrier-langevin", config_yaml(noise={"barrier_over_kT": [700]}, method=["langevin"]),
      ["sweep.noise.barrier_over_kT", "600", "langevin"]),
     ("barrier-ams", config_yaml(noise={"barrier_over_kT": [601]}, method=["ams"]), ["600", "ams"]),
+    # the contact models' own time scale (kT_c, not kT_eff): refused up front, where it crashed in the run
+    ("contact-langevin", config_yaml(load=[0.2, 0.5, 0.9], noise={"barrier_over_kT": [10, 80]},
+                                     method=["mfpt_contact", "langevin"], langevin={"model": "contact_overdamped"}),
+     ["sweep.noise.barrier_over_kT", "largest value 80 at P/Pc = 0.9", "contact_overdamped", "1307 kT_c",
+      "ln(T/tau_c) = 814.4, above 600", "method langevin", "allowed there: barrier_over_kT <= 58.93"]),
+    ("contact-flat", config_yaml("flat", noise={"barrier_over_kT": [43]}, method=["langevin"],
+                                 langevin={"model": "contact_overdamped"}),
+     ["the value 43 at P/Pc = 0.5", "716.7 kT_c", "ln(T/tau_c) = 618.4", "<= 41.72"]),
+    ("contact-ams-K", config_yaml(noise={"K": [0.0078, 1.0]}, method=["ams"], langevin={"model": "contact_overdamped"}),
+     ["sweep.noise.K", "smallest value 0.0078 m^2/s^3", "method ams", "allowed there: K >= "]),
+    ("contact-auto", config_yaml(noise={"barrier_over_kT": [80]}, method=["auto"], langevin={"model": "contact"}),
+     ["langevin.model contact ", "method auto", "<= 62.03"]),
+    ("contact-damping", config_yaml(particle={"tau_L": None}, noise={"barrier_over_kT": [5, 10]}, method=["langevin"],
+                                    langevin={"model": "contact_overdamped"}).replace(
+        "sweep: {load: {reduced: [0.5]}, ", "sweep: {load: {reduced: [0.5]}, damping: {tau_L: [0.01, 0.1]}, "),
+     ["largest value 10 at", "1634 kT_c"]),  # tau_L = 0.1 s: kT_c is 10x colder at the same barrier/kT_eff
+    ("contact-ramp", ramp_yaml(noise={"barrier_over_kT": [80]}, method=["langevin"],
+                               langevin={"model": "contact_overdamped"}),
+     ["value 80 at the start load P0/Pc = 0 ", "above 600", "<= 66.3"]),
     ("K-huge", config_yaml(noise={"K": [1e300]}), ["sweep.noise.K", "barrier/kT_eff", "[1e-06, 5000]"]),
     ("K-tiny", config_yaml(noise={"K": [1.0, 1e-300]}), ["sweep.noise.K", "smallest K = 1e-300"]),
     ("inv_K-huge", config_yaml(noise={"inv_K": [1e300]}), ["sweep.noise.inv_K", "barrier/kT_eff"]),
@@ -267,6 +286,31 @@ def test_langevin_limit_is_where_its_setup_still_works():
     cfg = parse_config(text)
     res = get_method("langevin").run(cfg, cfg.grid())
     assert np.asarray(res.columns["log_rate"]).shape == (1,)
+
+
+@pytest.mark.parametrize("geometry,model", [("sphere", "contact_overdamped"), ("flat", "contact_overdamped"),
+                                            ("cone", "contact")])
+def test_contact_model_limit_is_where_its_setup_still_works(geometry, model):
+    # the bound the refusal names is allowed, and there the problem of every load is built
+    # (exp(ln T) a float: the build overflowed at ln T = 709.78); 1% colder is refused
+    import re
+
+    from noisecontact.errors import ConfigError
+    from noisecontact.langevin.models import build_problem
+
+    loads, lang = [0.05, 0.5, 0.95], {"model": model}
+    with pytest.raises(ConfigError) as err:
+        parse_config(config_yaml(geometry, load=loads, noise={"barrier_over_kT": [500]}, method=["langevin"],
+                                 langevin=lang))
+    bound = float(re.search(r"barrier_over_kT <= ([0-9.e+]+);", str(err.value)).group(1))
+    cfg = parse_config(config_yaml(geometry, load=loads, noise={"barrier_over_kT": [bound]}, method=["langevin"],
+                                   langevin=lang))
+    rows = cfg.grid()
+    T = [build_problem(cfg.setup, cfg.section("langevin"), s, K).T_pred for s, K in zip(rows.reduced_load, rows.K)]
+    assert np.all(np.isfinite(T)) and max(T) > math.exp(590), T  # the worst load sits at the cap
+    with pytest.raises(ConfigError, match="above 600"):
+        parse_config(config_yaml(geometry, load=loads, noise={"barrier_over_kT": [bound * 1.01]},
+                                 method=["langevin"], langevin=lang))
 
 
 # collapse CSV tables that the fit cannot use: one line naming the line and column

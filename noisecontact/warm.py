@@ -70,6 +70,10 @@ FAMILIES = {
     "ams_underdamped": lambda: _contact("ams", "underdamped"),
     "ams_overdamped": lambda: _contact("ams", "overdamped"),
     "ams_contact_overdamped": lambda: _contact("ams", "contact_overdamped"),
+    # one lane kernel per (family, step, score): the non-default scores compile their own
+    "ams_underdamped_position": lambda: _contact("ams", "underdamped", ams="score: position"),
+    "ams_contact_position": lambda: _contact("ams", "contact", ams="score: position"),
+    "ams_contact_energy": lambda: _contact("ams", "contact", ams="score: energy"),
     "langevin_contact": lambda: _contact("langevin", "contact"),
     "langevin_underdamped": lambda: _contact("langevin", "underdamped"),
     "langevin_overdamped": lambda: _contact("langevin", "overdamped"),

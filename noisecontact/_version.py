@@ -27,7 +27,9 @@ def source_sha256() -> str:
     return h.hexdigest()
 
 
-def build_label(version, source) -> str:
-    """'version 0.1.0, source 3c39bd5fdd3e': which build wrote a journal or file, for messages
-    (files written before the source hash was stored name the version only)."""
+def build_label(attrs) -> str:
+    """'version 0.1.0, source 3c39bd5fdd3e': which build wrote a journal header or a file's
+    attributes (any mapping with `.get`), for messages; files written before the source hash
+    was stored name the version only."""
+    version, source = attrs.get("noisecontact_version"), attrs.get("noisecontact_source_sha256")
     return f"version {version}, source {str(source)[:12]}" if source else f"version {version}"

@@ -180,7 +180,7 @@ def info(path):
     res = read_results(path, allow_incomplete=True)
     a = res.attrs
     click.echo(f"file      {path}")
-    click.echo(f"format    {a.get('format')} v{a.get('format_version')} (noisecontact {_build(a)}), "
+    click.echo(f"format    {a.get('format')} v{a.get('format_version')} (noisecontact {build_label(a)}), "
                f"created {a.get('created')}, {'complete' if a.get('complete') else 'INCOMPLETE'}")
     click.echo(f"config    name: {a.get('name') or '-'}, system: {a.get('system')}, seed: {a.get('seed')}, "
                f"sha256 {str(a.get('config_sha256'))[:12]}")
@@ -228,15 +228,11 @@ def info(path):
         click.echo(f"warning   {w}")
 
 
-def _build(attrs) -> str:
-    return build_label(attrs.get("noisecontact_version"), attrs.get("noisecontact_source_sha256"))
-
-
 def _info_journal(path, s: dict) -> None:
     """`info` on an unfinished run: what its journal holds (read-only, no lock taken)."""
     h = s["header"]
     click.echo(f"file      {path}")
-    click.echo(f"journal   {s['journal']}: UNFINISHED run (noisecontact {_build(h)}, "
+    click.echo(f"journal   {s['journal']}: UNFINISHED run (noisecontact {build_label(h)}, "
                f"started {h.get('created')}); {s['records']} committed work units")
     click.echo(f"config    seed: {h.get('seed')}, sha256 {str(h.get('config_sha256'))[:12]}"
                + (f", shard {h.get('shard')}" if h.get("shard") else ""))

@@ -105,7 +105,7 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
         # must be reproducible by one build. Files from before the source hash skip this.
         builds = [(h5, p) for h5, p in zip(files, parts) if _attr(h5, "noisecontact_source_sha256")]
         for h5, p in builds[1:]:
-            h0, p0 = builds[0]
+            h0, p0 = builds[0]  # the first part that records its build: all must match it
             if _attr(h5, "noisecontact_source_sha256") != _attr(h0, "noisecontact_source_sha256"):
                 raise InputError(f"{p}: written by another noisecontact build ({_part_build(h5)}) than {p0} "
                                  f"({_part_build(h0)}); rerun it with the build of the others, then merge")
@@ -224,4 +224,4 @@ def merge_parts(parts, out, *, allow_partial: bool = False, overwrite: bool = Fa
 
 
 def _part_build(h5) -> str:
-    return build_label(_attr(h5, "noisecontact_version"), _attr(h5, "noisecontact_source_sha256"))
+    return build_label({k: _attr(h5, k) for k in ("noisecontact_version", "noisecontact_source_sha256")})

@@ -138,8 +138,8 @@ class ResultsWriter:
                     # the same version string, other code: the rows done so far and the rest would
                     # come from different builds, which no single build reproduces
                     raise InputError(
-                        f"cannot resume {where}: it was started by another noisecontact build ({_journal_build(old)}, "
-                        f"now {_journal_build(self.header)}); finish it with that code, or pass --overwrite to "
+                        f"cannot resume {where}: it was started by another noisecontact build ({build_label(old)}, "
+                        f"now {build_label(self.header)}); finish it with that code, or pass --overwrite to "
                         "discard it and start over")
                 if key == "shard_assignment_sha256":
                     # same config, N and version string: the rows' cost estimates (Method.cost,
@@ -147,8 +147,8 @@ class ResultsWriter:
                     raise InputError(
                         f"cannot resume {where}: it was written with a different shard assignment "
                         f"({str(theirs)[:12]!r}, now {str(mine)[:12]!r}): the rows are packed by the methods' "
-                        f"cost estimates, which the noisecontact that started it ({_journal_build(old)}) "
-                        f"computes differently from this one ({_journal_build(self.header)}); finish it with "
+                        f"cost estimates, which the noisecontact that started it ({build_label(old)}) "
+                        f"computes differently from this one ({build_label(self.header)}); finish it with "
                         "that code, or pass "
                         "--overwrite to discard it and start over")
                 raise InputError(f"cannot resume {where}: it was written with a different {what} "
@@ -328,7 +328,3 @@ class ResultsWriter:
         """Nothing to flush: every commit is already durable; releases the journal lock."""
         self._unlock()
 
-
-
-def _journal_build(attrs) -> str:
-    return build_label(attrs.get("noisecontact_version"), attrs.get("noisecontact_source_sha256"))
